@@ -1,0 +1,62 @@
+"""Backend configurations, one per implementation, chosen by their `type` key."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from hyreach.arm_description import ArmDescription
+from sim_backend.planar.config import PlanarConfig
+
+
+class SoftPhysics(BaseModel):
+    """The simulated soft segment's physics (the "hardware", unknown to the robot's CC model).
+
+    The segment is `n_links` short links joined by revolute joints whose axes alternate between
+    the link's x and y axes. Each joint has a stiffening torsional spring,
+    tau = -k (q + stiffening q^3) - damping qdot, and carries the bending moment of the
+    chambers, M = chamber_offset * chamber_area * sum_i p_i (u_i x z), which is uniform along
+    the segment. Gravity and contacts act on the links as on any body.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    n_links: int = Field(20, ge=10, le=60)
+    mass: float = Field(0.08, gt=0, description="whole segment, kg")
+    tip_mass: float = Field(0.012, ge=0, description="camera + sensor at the tip, kg")
+    stiffness: float = Field(1.1, gt=0, description="per joint, N m / rad")
+    stiffening: float = Field(0.6, ge=0, description="cubic stiffening, 1/rad^2")
+    damping: float = Field(0.02, ge=0, description="per joint, N m s / rad")
+    chamber_offset: float = Field(0.011, gt=0, description="chamber centroid to backbone, m")
+    chamber_area: float = Field(3.6e-4, gt=0, description="effective chamber area, m^2")
+    joint_limit: float = Field(0.6, gt=0, description="per joint bending limit, rad")
+
+
+class PyBulletConfig(BaseModel):
+    """The PyBullet emulation of the hybrid arm (DIRECT mode, TinyRenderer)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    type: Literal["pybullet"] = "pybullet"
+    arm: ArmDescription = Field(default_factory=ArmDescription)
+    soft: SoftPhysics = Field(default_factory=SoftPhysics)
+    time_step: float = Field(1 / 240, gt=0, le=0.02, description="s")
+    settle_velocity: float = Field(0.02, gt=0, description="rad/s, every joint below this")
+    settle_steps: int = Field(24, ge=1, description="consecutive calm steps to call it settled")
+    max_steps: int = Field(3000, ge=10, description="step budget per actuate call")
+    rigid_only: bool = Field(False, description="replace the soft segment by a rigid link")
+    sensor_seed: int | None = Field(None, description="noise seed; None: derived from reset seed")
+    cache_dir: str | None = Field(None, description="where generated URDF/textures go")
+
+
+class RigidOnlyConfig(PyBulletConfig):
+    """The paper's Rigid Only baseline: the soft segment replaced by a rigid link of equal length."""
+
+    type: Literal["rigid-only"] = "rigid-only"  # type: ignore[assignment]
+    rigid_only: bool = True
+
+
+BackendConfig = Annotated[
+    PyBulletConfig | RigidOnlyConfig | PlanarConfig, Field(discriminator="type")
+]
