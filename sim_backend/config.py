@@ -1,13 +1,12 @@
-"""Backend configurations, one per implementation, chosen by their `type` key."""
+"""Configurations of the PyBullet backends (the hybrid arm and its Rigid Only variant)."""
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from hyreach.arm_description import ArmDescription
-from sim_backend.planar.config import PlanarConfig
 
 
 class SoftPhysics(BaseModel):
@@ -15,22 +14,28 @@ class SoftPhysics(BaseModel):
 
     The segment is `n_links` short links joined by revolute joints whose axes alternate between
     the link's x and y axes. Each joint has a stiffening torsional spring,
-    tau = -k (q + stiffening q^3) - damping qdot, and carries the bending moment of the
-    chambers, M = chamber_offset * chamber_area * sum_i p_i (u_i x z), which is uniform along
-    the segment. Gravity and contacts act on the links as on any body.
+    tau = -k (q + stiffening q^3), viscous damping (applied implicitly, as a zero-velocity motor
+    whose force bound is damping * |qdot|), and the bending moment of the chambers,
+    M = chamber_offset * chamber_area * sum_i p_i (u_i x z), uniform along the segment. Gravity
+    and contacts act on the links as on any body. The links' rotational inertia is multiplied by
+    `inertia_scale` so that the explicit spring stays stable at a 1 ms step; this slows the
+    oscillations, not where the segment comes to rest.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    n_links: int = Field(20, ge=10, le=60)
+    n_links: int = Field(12, ge=10, le=60)
     mass: float = Field(0.08, gt=0, description="whole segment, kg")
     tip_mass: float = Field(0.012, ge=0, description="camera + sensor at the tip, kg")
-    stiffness: float = Field(1.1, gt=0, description="per joint, N m / rad")
+    stiffness: float = Field(1.5, gt=0, description="per joint, N m / rad")
     stiffening: float = Field(0.6, ge=0, description="cubic stiffening, 1/rad^2")
     damping: float = Field(0.02, ge=0, description="per joint, N m s / rad")
     chamber_offset: float = Field(0.011, gt=0, description="chamber centroid to backbone, m")
-    chamber_area: float = Field(3.6e-4, gt=0, description="effective chamber area, m^2")
-    joint_limit: float = Field(0.6, gt=0, description="per joint bending limit, rad")
+    chamber_area: float = Field(8.2e-4, gt=0, description="effective chamber area, m^2")
+    joint_limit: float = Field(0.8, gt=0, description="per joint bending limit, rad")
+    inertia_scale: float = Field(
+        5.0, ge=1, description="rotational inertia multiplier of the soft links (numerical)"
+    )
 
 
 class PyBulletConfig(BaseModel):
@@ -41,10 +46,10 @@ class PyBulletConfig(BaseModel):
     type: Literal["pybullet"] = "pybullet"
     arm: ArmDescription = Field(default_factory=ArmDescription)
     soft: SoftPhysics = Field(default_factory=SoftPhysics)
-    time_step: float = Field(1 / 240, gt=0, le=0.02, description="s")
+    time_step: float = Field(1 / 1000, gt=0, le=0.01, description="s")
     settle_velocity: float = Field(0.02, gt=0, description="rad/s, every joint below this")
-    settle_steps: int = Field(24, ge=1, description="consecutive calm steps to call it settled")
-    max_steps: int = Field(3000, ge=10, description="step budget per actuate call")
+    settle_time: float = Field(0.05, gt=0, description="s of calm needed to call it settled")
+    max_time: float = Field(6.0, gt=0, description="simulated-time budget per actuate call, s")
     rigid_only: bool = Field(False, description="replace the soft segment by a rigid link")
     sensor_seed: int | None = Field(None, description="noise seed; None: derived from reset seed")
     cache_dir: str | None = Field(None, description="where generated URDF/textures go")
@@ -56,7 +61,3 @@ class RigidOnlyConfig(PyBulletConfig):
     type: Literal["rigid-only"] = "rigid-only"  # type: ignore[assignment]
     rigid_only: bool = True
 
-
-BackendConfig = Annotated[
-    PyBulletConfig | RigidOnlyConfig | PlanarConfig, Field(discriminator="type")
-]

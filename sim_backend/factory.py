@@ -1,0 +1,48 @@
+"""Backend configurations chosen by their `type` key, and a factory that imports each backend
+only when it is asked for (a planar-only install never loads PyBullet, a sim-only install never
+needs a vendor SDK)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import Field, TypeAdapter, ValidationError
+
+from hyreach.errors import ConfigError
+from sim_backend.config import PyBulletConfig, RigidOnlyConfig
+from sim_backend.planar.config import PlanarConfig
+from sim_backend.protocol import ArmBackend
+
+BackendConfig = Annotated[PyBulletConfig | RigidOnlyConfig | PlanarConfig, Field(discriminator="type")]
+BACKEND_TYPES = ("pybullet", "rigid-only", "planar")
+
+_adapter: TypeAdapter[Any] = TypeAdapter(BackendConfig)
+
+
+def parse_backend_config(data: dict[str, Any]) -> PyBulletConfig | RigidOnlyConfig | PlanarConfig:
+    """Validate a backend configuration mapping; errors name the field and what was expected."""
+    try:
+        return _adapter.validate_python(data)  # type: ignore[no-any-return]
+    except ValidationError as exc:
+        lines = [
+            f"{'.'.join(str(p) for p in e['loc']) or '<root>'}: {e['msg']}" for e in exc.errors()
+        ]
+        raise ConfigError(
+            f"invalid backend config (type must be one of {', '.join(BACKEND_TYPES)}): "
+            + "; ".join(lines)
+        ) from None
+
+
+def make_backend(config: PyBulletConfig | PlanarConfig | dict[str, Any] | str) -> ArmBackend:
+    """Build a backend from its config, a config mapping, or just a type name."""
+    if isinstance(config, str):
+        config = parse_backend_config({"type": config})
+    elif isinstance(config, dict):
+        config = parse_backend_config(config)
+    if isinstance(config, PlanarConfig):
+        from sim_backend.planar.backend import PlanarBackend
+
+        return PlanarBackend(config)
+    from sim_backend.pybullet.backend import PyBulletArm
+
+    return PyBulletArm(config)

@@ -1,0 +1,273 @@
+"""The PyBullet emulation of the hybrid arm (headless, DIRECT mode).
+
+The rigid joints are position-controlled at their velocity limits. The soft segment is a chain of
+short links (see `sim_backend.pybullet.urdf`) whose joints carry a stiffening torsional spring,
+damping and the chambers' bending moment each physics step; gravity and contacts shape it, so
+it departs from the constant-curvature model just as hardware does. The robot-facing methods
+report only what a real arm would (sensed tip pose with noise, RGB frames with the camera pose
+derived from that sensor); the simulator's truth is on `truth`, for scoring only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from hyreach.actuation import clip_actuation
+from hyreach.arm_description import N_JOINTS
+from hyreach.errors import BackendError
+from hyreach.se3 import Array, axis_angle_to_matrix, quat_to_matrix
+from hyreach.state import ActuationReport, BackendInfo, CameraView, JointState, TipPose
+from sim_backend.config import PyBulletConfig
+from sim_backend.protocol import CAP_CAPTURE, CAP_SOFT, CAP_TRUTH, SceneRef
+from sim_backend.pybullet.camera import camera_from_tip, render
+from sim_backend.pybullet.truth import PyBulletTruth
+from sim_backend.pybullet.urdf import ArmLayout, build_urdf
+from sim_backend.pybullet.world import WorldBodies, build_world
+
+KPA = 1000.0  # Pa per kPa
+
+
+def default_cache_dir() -> Path:
+    """Where generated URDF, meshes and textures are kept between runs."""
+    return Path.home() / ".cache" / "hyreach"
+
+
+class PyBulletArm:
+    """`ArmBackend` on PyBullet. Use `PyBulletArm(RigidOnlyConfig())` for the Rigid Only arm."""
+
+    def __init__(self, config: PyBulletConfig | None = None) -> None:
+        self.config = config or PyBulletConfig()
+        self.arm = self.config.arm
+        self._lower = self.arm.actuation_lower
+        self._upper = self.arm.actuation_upper.copy()
+        if self.config.rigid_only:
+            self._upper[N_JOINTS:] = 0.0  # no chambers: pressures are clipped to zero
+        self._cache = Path(self.config.cache_dir) if self.config.cache_dir else default_cache_dir()
+        self._stop = threading.Event()
+        self._lock = threading.RLock()
+        self._pb: Any = None
+        self._closed = False
+        self._rng = np.random.default_rng(0)
+        self._pressures = np.zeros(3)
+        self._scene: Any = None
+        self.truth: PyBulletTruth | None = None
+
+    # -- description ---------------------------------------------------------------------
+    def describe(self) -> BackendInfo:
+        kind = "rigid-only" if self.config.rigid_only else "pybullet"
+        caps = {CAP_CAPTURE, CAP_TRUTH} | (set() if self.config.rigid_only else {CAP_SOFT})
+        note = (
+            "PyBullet hybrid arm, the soft segment replaced by a rigid link of equal length"
+            if self.config.rigid_only
+            else f"PyBullet hybrid arm, soft segment of {self.config.soft.n_links} spring-jointed links"
+        )
+        return BackendInfo(kind=kind, capabilities=frozenset(caps), lower=self._lower.copy(),
+                           upper=self._upper.copy(), note=note)  # fmt: skip
+
+    # -- lifecycle -----------------------------------------------------------------------
+    def _client(self) -> Any:
+        if self._closed:
+            raise BackendError("this PyBullet arm is closed; create a new backend")
+        if self._pb is None:
+            self._pb = BulletClient(connection_mode=pybullet.DIRECT)
+        return self._pb
+
+    def _require_reset(self) -> Any:
+        if self._closed:
+            raise BackendError("this PyBullet arm is closed; create a new backend")
+        if self._scene is None:
+            raise BackendError("call reset(scene, seed) before driving the arm")
+        return self._pb
+
+    def _urdf_path(self) -> tuple[Path, ArmLayout]:
+        text, layout = build_urdf(self.arm, self.config.soft, self.config.rigid_only)
+        digest = hashlib.sha1(text.encode()).hexdigest()[:16]
+        path = self._cache / f"hyreach_arm_{digest}.urdf"
+        if not path.exists():
+            self._cache.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{threading.get_ident()}.tmp")
+            tmp.write_text(text)
+            tmp.replace(path)
+        return path, layout
+
+    def reset(self, scene: SceneRef, seed: int = 0) -> TipPose:
+        from sim_backend.scenes import instantiate, load_scene
+
+        loaded = load_scene(scene)  # raises SceneError before anything changes
+        inst = instantiate(loaded, seed)
+        with self._lock:
+            pb = self._client()
+            pb.resetSimulation()
+            pb.setGravity(0, 0, -9.81)
+            pb.setTimeStep(self.config.time_step)
+            pb.setPhysicsEngineParameter(numSolverIterations=50)
+            urdf, layout = self._urdf_path()
+            self._arm_id = pb.loadURDF(str(urdf), useFixedBase=True,
+                                       flags=pb.URDF_USE_INERTIA_FROM_FILE)  # fmt: skip
+            self._index_joints(pb, layout)
+            goals = {g.name: g.shape for g in inst.goals}
+            self._bodies: WorldBodies = build_world(pb, inst.obstacles, goals, self._cache / "assets", seed)
+            self._scene = inst
+            self._rng = np.random.default_rng(
+                self.config.sensor_seed if self.config.sensor_seed is not None else seed
+            )
+            home = clip_actuation(np.asarray(inst.scene.home), self._lower, self._upper).applied
+            for j, q in zip(self._rigid_idx, home[:N_JOINTS], strict=True):
+                pb.resetJointState(self._arm_id, j, float(q), 0.0)
+            for j in self._soft_idx:
+                pb.resetJointState(self._arm_id, j, 0.0, 0.0)
+                pb.setJointMotorControl2(self._arm_id, j, pb.VELOCITY_CONTROL, force=0.0)
+            self._sim_time = 0.0
+            self.truth = PyBulletTruth(self)
+            self._stop.clear()
+        return self.actuate(home).pose
+
+    def _index_joints(self, pb: Any, layout: ArmLayout) -> None:
+        by_joint, by_link = {}, {}
+        for j in range(pb.getNumJoints(self._arm_id)):
+            info = pb.getJointInfo(self._arm_id, j)
+            by_joint[info[1].decode()] = j
+            by_link[info[12].decode()] = j
+        self._layout = layout
+        self._rigid_idx = [by_joint[n] for n in layout.rigid_joints]
+        self._soft_idx = [by_joint[n] for n in layout.soft_joints]
+        self._soft_axes = np.asarray(layout.soft_joint_axes, dtype=int)
+        self._tip_idx = by_link[layout.tip_link]
+        self._link_names = {v: k for k, v in by_link.items()} | {-1: "base"}
+        self._soft_link_idx = {by_link[n] for n in layout.soft_links}
+
+    def close(self) -> None:
+        with self._lock:
+            if self._pb is not None:
+                try:
+                    self._pb.disconnect()
+                except pybullet.error:
+                    pass
+            self._pb = None
+            self._closed = True
+            self._scene = None
+
+    def __enter__(self) -> PyBulletArm:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    # -- motion --------------------------------------------------------------------------
+    def _soft_torques(self, pb: Any) -> None:
+        if not self._soft_idx:
+            return
+        sp = self.config.soft
+        states = pb.getJointStates(self._arm_id, self._soft_idx)
+        q = np.array([s[0] for s in states])
+        qd = np.array([s[1] for s in states])
+        angles = np.deg2rad(np.asarray(self.arm.soft.chamber_angles_deg))
+        force = self._pressures * KPA * sp.chamber_area  # N per chamber
+        # moment of axial chamber forces at offset r u_i: r F (u_i x z) = r F (sin, -cos, 0)
+        m_x = sp.chamber_offset * float(force @ np.sin(angles))
+        m_y = -sp.chamber_offset * float(force @ np.cos(angles))
+        moment = np.where(self._soft_axes == 0, m_x, m_y)
+        tau = moment - sp.stiffness * (q + sp.stiffening * q**3)
+        # viscous damping, implicit: a zero-velocity motor bounded by damping * |qdot|
+        pb.setJointMotorControlArray(self._arm_id, self._soft_idx, pb.VELOCITY_CONTROL,
+                                     targetVelocities=[0.0] * len(self._soft_idx),
+                                     forces=(sp.damping * np.abs(qd) + 1e-4).tolist())  # fmt: skip
+        pb.setJointMotorControlArray(self._arm_id, self._soft_idx, pb.TORQUE_CONTROL,
+                                     forces=tau.tolist())  # fmt: skip
+
+    def _velocities(self, pb: Any) -> np.ndarray:
+        states = pb.getJointStates(self._arm_id, self._rigid_idx + self._soft_idx)
+        return np.array([s[1] for s in states])
+
+    def actuate(self, u: Array) -> ActuationReport:
+        clip = clip_actuation(u, self._lower, self._upper)  # LimitError before anything moves
+        with self._lock:
+            pb = self._require_reset()
+            cfg = self.config
+            for j, q, spec in zip(self._rigid_idx, clip.applied[:N_JOINTS], self.arm.rigid.joints,
+                                  strict=True):  # fmt: skip
+                pb.setJointMotorControl2(self._arm_id, j, pb.POSITION_CONTROL, targetPosition=float(q),
+                                         force=spec.max_effort, maxVelocity=spec.max_velocity,
+                                         positionGain=0.3, velocityGain=1.0)  # fmt: skip
+            self._pressures = clip.applied[N_JOINTS:].copy()
+            calm_needed = max(1, round(cfg.settle_time / cfg.time_step))
+            budget = max(1, round(cfg.max_time / cfg.time_step))
+            calm = steps = 0
+            stopped = settled = False
+            while steps < budget:
+                if self._stop.is_set():
+                    stopped = True
+                    self._hold(pb)
+                    break
+                self._soft_torques(pb)
+                pb.stepSimulation()
+                steps += 1
+                self._sim_time += cfg.time_step
+                calm = calm + 1 if np.all(np.abs(self._velocities(pb)) < cfg.settle_velocity) else 0
+                if calm >= calm_needed:
+                    settled = True
+                    break
+            self._stop.clear()
+            pose = self.read_pose()
+        return ActuationReport(requested=np.asarray(u, dtype=float).copy(), applied=clip.applied,
+                               clipped=clip.clipped, pose=pose, settled=settled, steps=steps,
+                               sim_time=steps * cfg.time_step, stopped=stopped)  # fmt: skip
+
+    def _hold(self, pb: Any) -> None:
+        """Freeze the rigid joints where they are (the soft segment keeps its pressures)."""
+        for j, spec in zip(self._rigid_idx, self.arm.rigid.joints, strict=True):
+            q = pb.getJointState(self._arm_id, j)[0]
+            pb.setJointMotorControl2(self._arm_id, j, pb.POSITION_CONTROL, targetPosition=q,
+                                     force=spec.max_effort)  # fmt: skip
+
+    # -- sensing -------------------------------------------------------------------------
+    def true_tip(self) -> Array:
+        """Noise-free T_world_tip (4, 4); simulator truth (used by `truth` and the sensor)."""
+        pb = self._require_reset()
+        st = pb.getLinkState(self._arm_id, self._tip_idx, computeForwardKinematics=True)
+        T = np.eye(4)
+        T[:3, :3] = quat_to_matrix(np.asarray(st[5]))
+        T[:3, 3] = st[4]
+        return T
+
+    def read_pose(self) -> TipPose:
+        with self._lock:
+            T = self.true_tip()
+            s = self.arm.sensor
+            noisy = T.copy()
+            noisy[:3, 3] += self._rng.normal(0.0, s.position_noise_m, 3)
+            rot = self._rng.normal(0.0, np.radians(s.orientation_noise_deg), 3)
+            noisy[:3, :3] = T[:3, :3] @ axis_angle_to_matrix(rot)
+            return TipPose(T_world_tip=noisy, stamp=self._sim_time)
+
+    def joint_state(self) -> JointState:
+        with self._lock:
+            pb = self._require_reset()
+            states = pb.getJointStates(self._arm_id, self._rigid_idx)
+            return JointState(positions=np.array([s[0] for s in states]),
+                              velocities=np.array([s[1] for s in states]),
+                              pressures=self._pressures.copy())  # fmt: skip
+
+    def capture(self) -> CameraView:
+        with self._lock:
+            pb = self._require_reset()
+            cam = self.arm.camera
+            frame = render(pb, camera_from_tip(self.true_tip(), cam), cam, self._scene.scene.lighting)
+            sensed = self.read_pose()
+            return CameraView(rgb=frame.rgb, T_world_cam=camera_from_tip(sensed.T_world_tip, cam),
+                              K=cam.K, stamp=self._sim_time)  # fmt: skip
+
+    # -- for the truth object ------------------------------------------------------------
+    @property
+    def client(self) -> Any:
+        return self._require_reset()
