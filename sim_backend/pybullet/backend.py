@@ -200,6 +200,7 @@ class PyBulletArm:
                                          force=spec.max_effort, maxVelocity=spec.max_velocity,
                                          positionGain=0.3, velocityGain=1.0)  # fmt: skip
             self._pressures = clip.applied[N_JOINTS:].copy()
+            self._stop.clear()  # stop() halts the motion in progress, not a later one
             calm_needed = max(1, round(cfg.settle_time / cfg.time_step))
             budget = max(1, round(cfg.max_time / cfg.time_step))
             calm = steps = 0
@@ -217,7 +218,6 @@ class PyBulletArm:
                 if calm >= calm_needed:
                     settled = True
                     break
-            self._stop.clear()
             pose = self.read_pose()
         return ActuationReport(requested=np.asarray(u, dtype=float).copy(), applied=clip.applied,
                                clipped=clip.clipped, pose=pose, settled=settled, steps=steps,
@@ -267,7 +267,20 @@ class PyBulletArm:
             return CameraView(rgb=frame.rgb, T_world_cam=camera_from_tip(sensed.T_world_tip, cam),
                               K=cam.K, stamp=self._sim_time)  # fmt: skip
 
-    # -- for the truth object ------------------------------------------------------------
+    # -- for the truth object and viewers -------------------------------------------------
     @property
     def client(self) -> Any:
+        """The PyBullet client (simulator side: truth, viewers, benchmarks)."""
         return self._require_reset()
+
+    @property
+    def scene_lighting(self) -> Any:
+        """The current scene's `Lighting`."""
+        self._require_reset()
+        return self._scene.scene.lighting
+
+    @property
+    def scene_instance(self) -> Any:
+        """The current `SceneInstance` (simulator side)."""
+        self._require_reset()
+        return self._scene

@@ -1,0 +1,24 @@
+# The two commands of the README: `make demo` and `make test`. Both set everything up first.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+SCENES := open obstacle clutter holes
+
+.PHONY: setup demo test lint bench clean
+
+setup:
+	@VENV=$(VENV) ./scripts/bootstrap.sh
+
+demo: setup
+	$(VENV)/bin/hyreach sim snapshot $(addprefix --scene ,$(SCENES)) --seed 0 --out out/snapshots
+
+test: setup
+	$(PY) -m pytest
+
+lint: setup
+	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check . && $(VENV)/bin/mypy hyreach sim_backend clients
+
+bench: setup
+	$(PY) -m bench.run_all --out docs/BENCHMARKS.md
+
+clean:
+	rm -rf out .pytest_cache

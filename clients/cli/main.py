@@ -1,0 +1,25 @@
+"""Entry point of the `hyreach` console script."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from clients.cli import sim_commands
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hyreach", description="HyReach: vision-guided reaching "
+                                     "for hybrid rigid-soft arms")  # fmt: skip
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim_commands.add_parsers(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return sim_commands.run_guarded(args.func, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

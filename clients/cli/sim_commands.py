@@ -1,0 +1,96 @@
+"""`hyreach scenes` and `hyreach sim ...`: look at the simulated world."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from hyreach.errors import HyReachError
+from hyreach.se3 import matrix_to_quat
+
+
+def _pose_json(T: Any) -> dict[str, list[float]]:
+    return {
+        "position_m": [round(float(x), 5) for x in T[:3, 3]],
+        "quaternion_xyzw": [round(float(x), 6) for x in matrix_to_quat(T[:3, :3])],
+    }
+
+
+def cmd_scenes(args: argparse.Namespace) -> int:
+    """List the built-in scenes with their goal objects."""
+    from sim_backend.scenes import builtin_scene_names, load_scene
+
+    rows = []
+    for name in builtin_scene_names():
+        scene = load_scene(name)
+        goals = [g.name for g in scene.goals] + (
+            [f.name for f in scene.plant.fruits] if scene.plant else []
+        )
+        rows.append({"name": name, "description": scene.description, "goals": goals})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        for r in rows:
+            print(f"{r['name']:<10} {r['description']}")
+            print(f"{'':<10} goals: {', '.join(r['goals'])}")
+    return 0
+
+
+def snapshot(scene: str, seed: int, out: Path, backend: str = "pybullet") -> dict[str, Any]:
+    """Reset a simulated arm in `scene` and write the tip-camera and third-person PNGs."""
+    from sim_backend.config import PyBulletConfig, RigidOnlyConfig
+    from sim_backend.pybullet.backend import PyBulletArm
+    from sim_backend.pybullet.snapshot import third_person_rgb, write_png
+
+    config = RigidOnlyConfig() if backend == "rigid-only" else PyBulletConfig()
+    with PyBulletArm(config) as arm:
+        pose = arm.reset(scene, seed)
+        view = arm.capture()
+        label = Path(scene).stem
+        tip_png = write_png(out / f"{label}_seed{seed}_tip.png", view.rgb)
+        world_png = write_png(out / f"{label}_seed{seed}_world.png", third_person_rgb(arm))
+        return {
+            "scene": label,
+            "seed": seed,
+            "backend": backend,
+            "files": {"tip_camera": str(tip_png), "third_person": str(world_png)},
+            "tip_pose_sensed": _pose_json(pose.T_world_tip),
+            "camera_pose_sensed": _pose_json(view.T_world_cam),
+        }
+
+
+def cmd_snapshot(args: argparse.Namespace) -> int:
+    scenes = args.scene
+    results = []
+    for scene in scenes:
+        results.append(snapshot(scene, args.seed, Path(args.out), args.backend))
+    print(json.dumps(results[0] if len(results) == 1 else results, indent=2))
+    return 0
+
+
+def add_parsers(sub: Any) -> None:
+    """Register `scenes` and `sim` on the top-level subparsers."""
+    p = sub.add_parser("scenes", help="list the built-in scenes")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_scenes)
+
+    sim = sub.add_parser("sim", help="the simulated arm").add_subparsers(dest="sim_cmd", required=True)
+    s = sim.add_parser("snapshot", help="tip-camera and third-person PNGs of a scene")
+    s.add_argument("--scene", action="append", required=True,
+                   help="built-in scene name or scene file; repeat for several")  # fmt: skip
+    s.add_argument("--seed", type=int, default=0, help="trial seed (randomisation, noise)")
+    s.add_argument("--out", default="out/snapshots", help="output folder")
+    s.add_argument("--backend", choices=("pybullet", "rigid-only"), default="pybullet")
+    s.set_defaults(func=cmd_snapshot)
+
+
+def run_guarded(func: Any, args: argparse.Namespace) -> int:
+    """Run a command; a HyReach error becomes a one-line message and exit code 2."""
+    try:
+        return int(func(args))
+    except HyReachError as exc:
+        print(f"hyreach: error: {exc}", file=sys.stderr)
+        return 2

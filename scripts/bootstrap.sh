@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Create or refresh the project's virtual environment: system library, venv, packages.
+# Idempotent: reinstalls only when pyproject.toml changed since the last successful run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV="${VENV:-.venv}"
+PYTHON="${PYTHON:-python3.11}"
+
+# open3d links against libusb-1.0 (Debian: libusb-1.0-0).
+if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
+  echo "bootstrap: installing libusb-1.0-0 (needed by open3d)"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq && $SUDO apt-get install -y -qq libusb-1.0-0 >/dev/null
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "bootstrap: creating $VENV with $PYTHON"
+  "$PYTHON" -m venv "$VENV"
+fi
+
+STAMP="$VENV/.hyreach-installed"
+WANT="$(sha1sum pyproject.toml | cut -d' ' -f1)"
+if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
+  echo "bootstrap: installing HyReach and its dependencies into $VENV"
+  "$VENV/bin/python" -m pip install -q --upgrade pip
+  # torch==2.13.0 resolves to the CPU wheel on this machine's disk (pip's find-links).
+  "$VENV/bin/python" -m pip install -q -e ".[dev]"
+  echo "$WANT" > "$STAMP"
+fi

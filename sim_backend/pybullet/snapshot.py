@@ -1,0 +1,41 @@
+"""Pictures for people: a third-person view of the arm in its scene and snapshot files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from sim_backend.pybullet.backend import PyBulletArm
+
+EYE = (0.2, -1.3, 0.85)  # m, world frame: left of the table, above it
+TARGET = (0.55, 0.0, 0.18)
+
+
+def third_person_rgb(arm: PyBulletArm, width: int = 640, height: int = 480,
+                     eye: tuple[float, float, float] = EYE,
+                     target: tuple[float, float, float] = TARGET) -> np.ndarray:  # fmt: skip
+    """RGB (height, width, 3) uint8 of the whole scene and arm from a fixed observer camera."""
+    pb: Any = arm.client
+    view = pb.computeViewMatrix(eye, target, [0, 0, 1])
+    proj = pb.computeProjectionMatrixFOV(50.0, width / height, 0.05, 6.0)
+    light = arm.scene_lighting
+    _, _, rgba, _, _ = pb.getCameraImage(
+        width, height, view, proj, renderer=pb.ER_TINY_RENDERER, shadow=1 if light.shadows else 0,
+        lightDirection=list(light.direction), lightAmbientCoeff=light.ambient,
+        lightDiffuseCoeff=light.diffuse, lightSpecularCoeff=light.specular,
+        flags=pb.ER_NO_SEGMENTATION_MASK,
+    )  # fmt: skip
+    return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+
+
+def write_png(path: Path, rgb: np.ndarray) -> Path:
+    """Write an RGB uint8 image as PNG (atomically) and return the path."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    if not cv2.imwrite(str(tmp), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+        raise OSError(f"could not write {path}")
+    tmp.replace(path)
+    return path
