@@ -91,7 +91,8 @@ class SoftSegmentSpec(_Frozen):
     radius: Positive = Field(0.02, description="m")
     chamber_angles_deg: tuple[float, float, float] = (0.0, 120.0, 240.0)
     pressure_max: Positive = Field(100.0, description="kPa")
-    curvature_coeffs: tuple[float, ...] = (15.7,)
+    # fitted by `hyreach sim calibrate` (5-level pressure grid, hanging pose): see docs/BENCHMARKS.md
+    curvature_coeffs: tuple[float, ...] = (16.06, 0.64, -0.93)
 
     @model_validator(mode="after")
     def _coeffs(self) -> SoftSegmentSpec:

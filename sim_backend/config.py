@@ -29,7 +29,7 @@ class SoftPhysics(BaseModel):
     tip_mass: float = Field(0.012, ge=0, description="camera + sensor at the tip, kg")
     stiffness: float = Field(1.5, gt=0, description="per joint, N m / rad")
     stiffening: float = Field(0.6, ge=0, description="cubic stiffening, 1/rad^2")
-    damping: float = Field(0.02, ge=0, description="per joint, N m s / rad")
+    damping: float = Field(0.06, ge=0, description="per joint, N m s / rad")
     chamber_offset: float = Field(0.011, gt=0, description="chamber centroid to backbone, m")
     chamber_area: float = Field(8.2e-4, gt=0, description="effective chamber area, m^2")
     joint_limit: float = Field(0.8, gt=0, description="per joint bending limit, rad")

@@ -71,6 +71,24 @@ def cmd_snapshot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """Fit the CC pressure -> curvature map to the simulated segment and report the model error."""
+    from dataclasses import asdict
+
+    from sim_backend.calibration import calibrate
+    from sim_backend.pybullet.backend import PyBulletArm
+
+    with PyBulletArm() as arm:
+        report = calibrate(arm, scene=args.scene, levels=args.levels, n_poses=args.poses,
+                           seed=args.seed)  # fmt: skip
+    text = json.dumps(asdict(report), indent=2)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text + "\n")
+    print(text)
+    return 0
+
+
 def add_parsers(sub: Any) -> None:
     """Register `scenes` and `sim` on the top-level subparsers."""
     p = sub.add_parser("scenes", help="list the built-in scenes")
@@ -85,6 +103,14 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--out", default="out/snapshots", help="output folder")
     s.add_argument("--backend", choices=("pybullet", "rigid-only"), default="pybullet")
     s.set_defaults(func=cmd_snapshot)
+
+    c = sim.add_parser("calibrate", help="fit the CC model to the simulated soft segment")
+    c.add_argument("--levels", type=int, default=5, help="pressure levels per chamber")
+    c.add_argument("--poses", type=int, default=4, help="working poses for the error report (<= 4)")
+    c.add_argument("--scene", default="open", help="scene to calibrate in")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--out", default=None, help="also write the JSON report here")
+    c.set_defaults(func=cmd_calibrate)
 
 
 def run_guarded(func: Any, args: argparse.Namespace) -> int:

@@ -142,6 +142,8 @@ class PyBulletArm:
         self._tip_idx = by_link[layout.tip_link]
         self._link_names = {v: k for k, v in by_link.items()} | {-1: "base"}
         self._soft_link_idx = {by_link[n] for n in layout.soft_links}
+        self._all_idx = self._rigid_idx + self._soft_idx
+        self._zeros = [0.0] * len(self._soft_idx)
 
     def close(self) -> None:
         with self._lock:
@@ -164,30 +166,34 @@ class PyBulletArm:
         self._stop.set()
 
     # -- motion --------------------------------------------------------------------------
-    def _soft_torques(self, pb: Any) -> None:
-        if not self._soft_idx:
-            return
-        sp = self.config.soft
-        states = pb.getJointStates(self._arm_id, self._soft_idx)
-        q = np.array([s[0] for s in states])
-        qd = np.array([s[1] for s in states])
-        angles = np.deg2rad(np.asarray(self.arm.soft.chamber_angles_deg))
-        force = self._pressures * KPA * sp.chamber_area  # N per chamber
-        # moment of axial chamber forces at offset r u_i: r F (u_i x z) = r F (sin, -cos, 0)
-        m_x = sp.chamber_offset * float(force @ np.sin(angles))
-        m_y = -sp.chamber_offset * float(force @ np.cos(angles))
-        moment = np.where(self._soft_axes == 0, m_x, m_y)
-        tau = moment - sp.stiffness * (q + sp.stiffening * q**3)
-        # viscous damping, implicit: a zero-velocity motor bounded by damping * |qdot|
-        pb.setJointMotorControlArray(self._arm_id, self._soft_idx, pb.VELOCITY_CONTROL,
-                                     targetVelocities=[0.0] * len(self._soft_idx),
-                                     forces=(sp.damping * np.abs(qd) + 1e-4).tolist())  # fmt: skip
-        pb.setJointMotorControlArray(self._arm_id, self._soft_idx, pb.TORQUE_CONTROL,
-                                     forces=tau.tolist())  # fmt: skip
+    def _control_step(self, pb: Any, m_xy: tuple[float, float]) -> float:
+        """Apply the soft joints' spring, damping and chamber torques for one step; return the
+        largest joint speed (rad/s) over the whole arm, read in the same call."""
+        states = pb.getJointStates(self._arm_id, self._all_idx)
+        qd_all = np.fromiter((s[1] for s in states), float, len(states))
+        if self._soft_idx:
+            sp = self.config.soft
+            n_rigid = len(self._rigid_idx)
+            q = np.fromiter((s[0] for s in states[n_rigid:]), float, len(self._soft_idx))
+            qd = qd_all[n_rigid:]
+            moment = np.where(self._soft_axes == 0, m_xy[0], m_xy[1])
+            tau = moment - sp.stiffness * (q + sp.stiffening * q**3)
+            # viscous damping, implicit: a zero-velocity motor bounded by damping * |qdot|
+            pb.setJointMotorControlArray(self._arm_id, self._soft_idx, pb.VELOCITY_CONTROL,
+                                         targetVelocities=self._zeros,
+                                         forces=(sp.damping * np.abs(qd) + 1e-4).tolist())  # fmt: skip
+            pb.setJointMotorControlArray(self._arm_id, self._soft_idx, pb.TORQUE_CONTROL,
+                                         forces=tau.tolist())  # fmt: skip
+        return float(np.abs(qd_all).max())
 
-    def _velocities(self, pb: Any) -> np.ndarray:
-        states = pb.getJointStates(self._arm_id, self._rigid_idx + self._soft_idx)
-        return np.array([s[1] for s in states])
+    def _chamber_moment(self) -> tuple[float, float]:
+        """Bending moment (N m) of the chambers about the links' x and y axes: the axial chamber
+        forces F_i at offset r u_i give r F_i (u_i x z) = r F_i (sin a_i, -cos a_i, 0)."""
+        sp = self.config.soft
+        angles = np.deg2rad(np.asarray(self.arm.soft.chamber_angles_deg))
+        force = self._pressures * KPA * sp.chamber_area
+        return (sp.chamber_offset * float(force @ np.sin(angles)),
+                -sp.chamber_offset * float(force @ np.cos(angles)))  # fmt: skip
 
     def actuate(self, u: Array) -> ActuationReport:
         clip = clip_actuation(u, self._lower, self._upper)  # LimitError before anything moves
@@ -205,16 +211,17 @@ class PyBulletArm:
             budget = max(1, round(cfg.max_time / cfg.time_step))
             calm = steps = 0
             stopped = settled = False
+            m_xy = self._chamber_moment()
             while steps < budget:
                 if self._stop.is_set():
                     stopped = True
                     self._hold(pb)
                     break
-                self._soft_torques(pb)
+                speed = self._control_step(pb, m_xy)
                 pb.stepSimulation()
                 steps += 1
                 self._sim_time += cfg.time_step
-                calm = calm + 1 if np.all(np.abs(self._velocities(pb)) < cfg.settle_velocity) else 0
+                calm = calm + 1 if speed < cfg.settle_velocity else 0
                 if calm >= calm_needed:
                     settled = True
                     break

@@ -79,7 +79,9 @@ def test_out_of_range_commands_are_clipped_and_reported(backend):
     u[8] = info.upper[8] + 50.0
     rep = backend.actuate(u)
     assert rep.clipped[2] and rep.clipped[8] and rep.any_clipped
-    assert rep.applied[2] == pytest.approx(info.upper[2]) and rep.applied[8] == pytest.approx(info.upper[8])
+    assert rep.applied[2] == pytest.approx(info.upper[2]) and rep.applied[8] == pytest.approx(
+        info.upper[8]
+    )
     np.testing.assert_array_equal(rep.requested, u)
     backend.actuate(_home(backend))
 

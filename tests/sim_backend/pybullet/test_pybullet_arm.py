@@ -50,7 +50,9 @@ def test_camera_pose_and_intrinsics_agree_with_the_render(arm):
             body = frame.segmentation[row, col]
             if names.get(int(body)) == name:
                 seen += 1
-                assert frame.depth[row, col] < p_cam[2]  # the visible surface is in front of the centre
+                assert (
+                    frame.depth[row, col] < p_cam[2]
+                )  # the visible surface is in front of the centre
                 assert frame.depth[row, col] > p_cam[2] - 0.06
     assert seen >= 2  # in `open` several goals are in view from home and land where projected
 

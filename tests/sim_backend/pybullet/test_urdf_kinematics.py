@@ -45,7 +45,9 @@ def test_link_frames_match_dh_fk(loaded):
             # link_{i+1} is DH frame i turned by joint i+1 about its z axis
             want = frames[i].copy()
             want[:3, :3] = frames[i][:3, :3] @ rot_z(q[i])
-            np.testing.assert_allclose(_link_pose(pb, body, links[f"link_{i + 1}"]), want, atol=1e-5)
+            np.testing.assert_allclose(
+                _link_pose(pb, body, links[f"link_{i + 1}"]), want, atol=1e-5
+            )
         np.testing.assert_allclose(_link_pose(pb, body, links["flange"]), frames[6], atol=1e-5)
         soft_base = soft_base_frames(frames[6:7], DEFAULT_ARM)[0]
         mount = _link_pose(pb, body, links["mount"])

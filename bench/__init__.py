@@ -1,0 +1,1 @@
+"""Benchmarks and the evaluation harness; figures land in docs/BENCHMARKS.md."""
