@@ -21,13 +21,19 @@ Sections are rewritten in place by their benchmark; do not edit between the mark
 def machine_line() -> str:
     """One line naming the machine and the commit measured."""
     try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, check=False).stdout.strip() or "unknown"  # fmt: skip
+        commit = (
+            subprocess.run(
+                ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
+            ).stdout.strip()
+            or "unknown"
+        )
     except OSError:
         commit = "unknown"
     cpu = platform.processor() or platform.machine()
-    return (f"_Measured {datetime.now(UTC):%Y-%m-%d %H:%M} UTC on {cpu}, Python "
-            f"{platform.python_version()}, commit {commit}._")  # fmt: skip
+    return (
+        f"_Measured {datetime.now(UTC):%Y-%m-%d %H:%M} UTC on {cpu}, Python "
+        f"{platform.python_version()}, commit {commit}._"
+    )
 
 
 def pct(values: list[float] | np.ndarray, q: float) -> float:

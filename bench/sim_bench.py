@@ -87,7 +87,8 @@ def run(quick: bool) -> str:
         "| --- | --- | --- | --- |",
         f"| physics steps per second, raw `stepSimulation` (clutter scene) | {raw:,.0f} | | "
         "the peer: PyBullet alone |",
-        f"| physics steps per second inside `actuate` (soft torques + settle check) | {loop:,.0f} | | "
+        f"| physics steps per second inside `actuate` (soft torques, settle check) | {loop:,.0f} |"
+        " | "
         f"{loop / raw:.2f}x the raw rate |",
         f"| settle time per actuation, simulated s | {np.median(sim):.2f} | {pct(sim, 95):.2f} | "
         f"{n_act} random moves near home, {unsettled} hit the step budget |",
@@ -101,12 +102,13 @@ def run(quick: bool) -> str:
         )
     lines += [
         f"| CC model tip error vs simulation, hanging pose, cm | {cal.hanging.median_cm:.2f} | "
-        f"{cal.hanging.p95_cm:.2f} | {cal.hanging.n} pressure triples, max {cal.hanging.max_cm:.2f} |",
+        f"{cal.hanging.p95_cm:.2f} | {cal.hanging.n} pressure triples, "
+        f"max {cal.hanging.max_cm:.2f} |",
         f"| CC model tip error vs simulation, working poses, cm | {cal.working.median_cm:.2f} | "
         f"{cal.working.p95_cm:.2f} | {cal.n_poses} poses x {cal.levels}^3 pressures, gravity sag "
         f"included, max {cal.working.max_cm:.2f} |",
         "",
-        f"Fitted pressure -> curvature map (`hyreach sim calibrate`): kappa = "
+        "Fitted pressure -> curvature map (`hyreach sim calibrate`): kappa = "
         + " + ".join(f"{c:.3f} m^{k + 1}" for k, c in enumerate(cal.fit.coeffs))
         + f" (1/m; m = net bending pressure / p_max), fit residual {cal.fit.rms:.3f} 1/m.",
         "The CC error is the model error the planner lives with: the simulated segment sags "

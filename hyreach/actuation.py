@@ -11,9 +11,16 @@ from hyreach.errors import LimitError
 from hyreach.se3 import Array
 
 ACTUATION_NAMES = (
-    "shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3",
-    "chamber_1", "chamber_2", "chamber_3",
-)  # fmt: skip
+    "shoulder_pan",
+    "shoulder_lift",
+    "elbow",
+    "wrist_1",
+    "wrist_2",
+    "wrist_3",
+    "chamber_1",
+    "chamber_2",
+    "chamber_3",
+)
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,9 @@ class DHJoint(_Frozen):
     @model_validator(mode="after")
     def _ordered(self) -> DHJoint:
         if not self.lower < self.upper:
-            raise ValueError(f"joint limits must satisfy lower < upper, got {self.lower}..{self.upper}")
+            raise ValueError(
+                f"joint limits must satisfy lower < upper, got {self.lower}..{self.upper}"
+            )
         return self
 
 
@@ -53,12 +55,40 @@ def _ur5e_joints() -> tuple[DHJoint, ...]:
     # (as UR's own software does) because the forearm would otherwise pass through the upper arm.
     two_pi, pi, v = 2 * math.pi, math.pi, math.pi  # 180 deg/s on every UR5e joint
     return (
-        DHJoint(d=0.1625, a=0.0, alpha=pi / 2, lower=-two_pi, upper=two_pi, max_velocity=v, max_effort=150),
-        DHJoint(d=0.0, a=-0.425, alpha=0.0, lower=-two_pi, upper=two_pi, max_velocity=v, max_effort=150),
+        DHJoint(
+            d=0.1625,
+            a=0.0,
+            alpha=pi / 2,
+            lower=-two_pi,
+            upper=two_pi,
+            max_velocity=v,
+            max_effort=150,
+        ),
+        DHJoint(
+            d=0.0, a=-0.425, alpha=0.0, lower=-two_pi, upper=two_pi, max_velocity=v, max_effort=150
+        ),
         DHJoint(d=0.0, a=-0.3922, alpha=0.0, lower=-pi, upper=pi, max_velocity=v, max_effort=150),
-        DHJoint(d=0.1333, a=0.0, alpha=pi / 2, lower=-two_pi, upper=two_pi, max_velocity=v, max_effort=28),
-        DHJoint(d=0.0997, a=0.0, alpha=-pi / 2, lower=-two_pi, upper=two_pi, max_velocity=v, max_effort=28),
-        DHJoint(d=0.0996, a=0.0, alpha=0.0, lower=-two_pi, upper=two_pi, max_velocity=v, max_effort=28),
+        DHJoint(
+            d=0.1333,
+            a=0.0,
+            alpha=pi / 2,
+            lower=-two_pi,
+            upper=two_pi,
+            max_velocity=v,
+            max_effort=28,
+        ),
+        DHJoint(
+            d=0.0997,
+            a=0.0,
+            alpha=-pi / 2,
+            lower=-two_pi,
+            upper=two_pi,
+            max_velocity=v,
+            max_effort=28,
+        ),
+        DHJoint(
+            d=0.0996, a=0.0, alpha=0.0, lower=-two_pi, upper=two_pi, max_velocity=v, max_effort=28
+        ),
     )
 
 
@@ -74,7 +104,9 @@ class RigidArmSpec(_Frozen):
     @model_validator(mode="after")
     def _shapes(self) -> RigidArmSpec:
         if len(self.joints) != N_JOINTS:
-            raise ValueError(f"joints must list exactly {N_JOINTS} DH joints, got {len(self.joints)}")
+            raise ValueError(
+                f"joints must list exactly {N_JOINTS} DH joints, got {len(self.joints)}"
+            )
         if len(self.link_radii) != N_JOINTS + 1 or min(self.link_radii) <= 0:
             raise ValueError(f"link_radii must hold {N_JOINTS + 1} positive radii")
         return self
@@ -91,7 +123,7 @@ class SoftSegmentSpec(_Frozen):
     radius: Positive = Field(0.02, description="m")
     chamber_angles_deg: tuple[float, float, float] = (0.0, 120.0, 240.0)
     pressure_max: Positive = Field(100.0, description="kPa")
-    # fitted by `hyreach sim calibrate` (5-level pressure grid, hanging pose): see docs/BENCHMARKS.md
+    # fitted by `hyreach sim calibrate` (5-level grid, hanging pose); see docs/BENCHMARKS.md
     curvature_coeffs: tuple[float, ...] = (16.06, 0.64, -0.93)
 
     @model_validator(mode="after")
@@ -152,7 +184,9 @@ class BackboneSpec(_Frozen):
     @model_validator(mode="after")
     def _split(self) -> BackboneSpec:
         if not 2 <= self.n_soft <= self.n_points - 2:
-            raise ValueError(f"n_soft must be in 2..n_points-2, got {self.n_soft} of {self.n_points}")
+            raise ValueError(
+                f"n_soft must be in 2..n_points-2, got {self.n_soft} of {self.n_points}"
+            )
         return self
 
     @property
@@ -177,7 +211,9 @@ class ArmDescription(_Frozen):
     @property
     def actuation_upper(self) -> Array:
         """Upper limits (9,)."""
-        return np.array([j.upper for j in self.rigid.joints] + [self.soft.pressure_max] * N_CHAMBERS)
+        return np.array(
+            [j.upper for j in self.rigid.joints] + [self.soft.pressure_max] * N_CHAMBERS
+        )
 
     @property
     def dh(self) -> Array:

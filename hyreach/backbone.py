@@ -73,6 +73,10 @@ def backbone_points(u: Array, arm: ArmDescription) -> Backbone:
     rigid_pts = poly[:, seg] + frac[None, :, None] * (poly[:, seg + 1] - poly[:, seg])
     s_soft = np.linspace(0.0, arm.soft.length, n_soft + 1)[1:]
     soft_pts = soft_frames(u, arm, s_soft)[:, :, :3, 3]
-    radii = np.concatenate([np.asarray(arm.rigid.link_radii)[seg], np.full(n_soft, arm.soft.radius)])
+    radii = np.concatenate(
+        [np.asarray(arm.rigid.link_radii)[seg], np.full(n_soft, arm.soft.radius)]
+    )
     is_soft = np.concatenate([np.zeros(n_rigid, bool), np.ones(n_soft, bool)])
-    return Backbone(points=np.concatenate([rigid_pts, soft_pts], axis=1), is_soft=is_soft, radii=radii)
+    return Backbone(
+        points=np.concatenate([rigid_pts, soft_pts], axis=1), is_soft=is_soft, radii=radii
+    )

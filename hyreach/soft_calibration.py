@@ -27,11 +27,15 @@ def fit_curvature_map(m: Array, kappa: Array, degree: int = 3) -> CurvatureFit:
     m = np.asarray(m, dtype=float)
     kappa = np.asarray(kappa, dtype=float)
     if m.shape != kappa.shape or m.ndim != 1:
-        raise CalibrationError(f"m and kappa must be 1-D and equal in length, got {m.shape} and {kappa.shape}")
+        raise CalibrationError(
+            f"m and kappa must be 1-D and equal in length, got {m.shape} and {kappa.shape}"
+        )
     ok = np.isfinite(m) & np.isfinite(kappa)
     m, kappa = m[ok], kappa[ok]
     if m.size < 3 or np.ptp(m) < 0.2:
-        raise CalibrationError("too few calibration samples, or pressures spanning too little range")
+        raise CalibrationError(
+            "too few calibration samples, or pressures spanning too little range"
+        )
     grid = np.linspace(0, 1, 201)
     for deg in range(degree, 0, -1):
         A = np.stack([m ** (k + 1) for k in range(deg)], axis=1)
@@ -58,4 +62,6 @@ def summarise_errors(errors_m: Array) -> ErrorSummary:
     e = np.asarray(errors_m, dtype=float) * 100
     if e.size == 0:
         raise CalibrationError("no errors to summarise")
-    return ErrorSummary(float(np.median(e)), float(np.percentile(e, 95)), float(e.max()), int(e.size))
+    return ErrorSummary(
+        float(np.median(e)), float(np.percentile(e, 95)), float(e.max()), int(e.size)
+    )

@@ -66,7 +66,9 @@ def fit_from_samples(samples: list[Sample], arm: ArmDescription, degree: int = 3
     joints = np.array([s.joints for s in samples])
     T_base = soft_base_frames(rigid_fk(joints, arm)[:, -1], arm)
     T_tip = np.array([s.T_world_tip for s in samples])
-    p_base_tip = np.einsum("bij,bj->bi", inverse(T_base), np.c_[T_tip[:, :3, 3], np.ones(len(samples))])[:, :3]
+    p_base_tip = np.einsum(
+        "bij,bj->bi", inverse(T_base), np.c_[T_tip[:, :3, 3], np.ones(len(samples))]
+    )[:, :3]
     kappa, _ = cc_from_tip_position(p_base_tip)
     m, _ = net_bending(np.array([s.u[N_JOINTS:] for s in samples]), arm.soft)
     return fit_curvature_map(m, kappa, degree)
@@ -92,18 +94,30 @@ class CalibrationReport:
     n_poses: int
 
 
-def calibrate(backend: ArmBackend, scene: str = "open", levels: int = 5, n_poses: int = 4,
-              seed: int = 0, degree: int = 3) -> CalibrationReport:  # fmt: skip
+def calibrate(
+    backend: ArmBackend,
+    scene: str = "open",
+    levels: int = 5,
+    n_poses: int = 4,
+    seed: int = 0,
+    degree: int = 3,
+) -> CalibrationReport:
     """Fit the map at the hanging pose, then measure the calibrated model's tip error over the
     pressure grid at the hanging pose and at `n_poses` working poses."""
     backend.reset(scene, seed)
     grid = pressure_grid(levels, backend.arm.soft.pressure_max)
     hanging = measure(backend, HANGING_JOINTS, grid)
     fit = fit_from_samples(hanging, backend.arm, degree)
-    arm = backend.arm.model_copy(update={"soft": backend.arm.soft.model_copy(update={"curvature_coeffs": fit.coeffs})})
+    arm = backend.arm.model_copy(
+        update={"soft": backend.arm.soft.model_copy(update={"curvature_coeffs": fit.coeffs})}
+    )
     working: list[Sample] = []
     for joints in WORKING_JOINTS[:n_poses]:
         working += measure(backend, joints, grid)
-    return CalibrationReport(fit=fit, hanging=summarise_errors(model_errors(hanging, arm)),
-                             working=summarise_errors(model_errors(working, arm)),
-                             levels=levels, n_poses=n_poses)  # fmt: skip
+    return CalibrationReport(
+        fit=fit,
+        hanging=summarise_errors(model_errors(hanging, arm)),
+        working=summarise_errors(model_errors(working, arm)),
+        levels=levels,
+        n_poses=n_poses,
+    )

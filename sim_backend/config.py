@@ -56,8 +56,7 @@ class PyBulletConfig(BaseModel):
 
 
 class RigidOnlyConfig(PyBulletConfig):
-    """The paper's Rigid Only baseline: the soft segment replaced by a rigid link of equal length."""
+    """The paper's Rigid Only baseline: the soft segment is one rigid link of equal length."""
 
     type: Literal["rigid-only"] = "rigid-only"  # type: ignore[assignment]
     rigid_only: bool = True
-

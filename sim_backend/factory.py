@@ -13,7 +13,9 @@ from sim_backend.config import PyBulletConfig, RigidOnlyConfig
 from sim_backend.planar.config import PlanarConfig
 from sim_backend.protocol import ArmBackend
 
-BackendConfig = Annotated[PyBulletConfig | RigidOnlyConfig | PlanarConfig, Field(discriminator="type")]
+BackendConfig = Annotated[
+    PyBulletConfig | RigidOnlyConfig | PlanarConfig, Field(discriminator="type")
+]
 BACKEND_TYPES = ("pybullet", "rigid-only", "planar")
 
 _adapter: TypeAdapter[Any] = TypeAdapter(BackendConfig)
@@ -22,7 +24,8 @@ _adapter: TypeAdapter[Any] = TypeAdapter(BackendConfig)
 def parse_backend_config(data: dict[str, Any]) -> PyBulletConfig | RigidOnlyConfig | PlanarConfig:
     """Validate a backend configuration mapping; errors name the field and what was expected."""
     try:
-        return _adapter.validate_python(data)  # type: ignore[no-any-return]
+        config: PyBulletConfig | RigidOnlyConfig | PlanarConfig = _adapter.validate_python(data)
+        return config
     except ValidationError as exc:
         lines = [
             f"{'.'.join(str(p) for p in e['loc']) or '<root>'}: {e['msg']}" for e in exc.errors()

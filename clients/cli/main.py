@@ -9,8 +9,9 @@ from clients.cli import sim_commands
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hyreach", description="HyReach: vision-guided reaching "
-                                     "for hybrid rigid-soft arms")  # fmt: skip
+    parser = argparse.ArgumentParser(
+        prog="hyreach", description="HyReach: vision-guided reaching for hybrid rigid-soft arms"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     sim_commands.add_parsers(sub)
     return parser

@@ -79,13 +79,30 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from sim_backend.pybullet.backend import PyBulletArm
 
     with PyBulletArm() as arm:
-        report = calibrate(arm, scene=args.scene, levels=args.levels, n_poses=args.poses,
-                           seed=args.seed)  # fmt: skip
+        report = calibrate(
+            arm, scene=args.scene, levels=args.levels, n_poses=args.poses, seed=args.seed
+        )
     text = json.dumps(asdict(report), indent=2)
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(text + "\n")
     print(text)
+    return 0
+
+
+def cmd_urdf(args: argparse.Namespace) -> int:
+    """Write the arm's URDF (loadable by RViz and other simulators)."""
+    from hyreach.arm_description import DEFAULT_ARM
+    from sim_backend.config import SoftPhysics
+    from sim_backend.pybullet.urdf import build_urdf
+
+    text, _ = build_urdf(DEFAULT_ARM, SoftPhysics(), rigid_only=args.rigid_only)
+    if args.out == "-":
+        sys.stdout.write(text)
+    else:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text)
+        print(json.dumps({"urdf": args.out, "rigid_only": args.rigid_only}))
     return 0
 
 
@@ -95,10 +112,16 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=cmd_scenes)
 
-    sim = sub.add_parser("sim", help="the simulated arm").add_subparsers(dest="sim_cmd", required=True)
+    sim = sub.add_parser("sim", help="the simulated arm").add_subparsers(
+        dest="sim_cmd", required=True
+    )
     s = sim.add_parser("snapshot", help="tip-camera and third-person PNGs of a scene")
-    s.add_argument("--scene", action="append", required=True,
-                   help="built-in scene name or scene file; repeat for several")  # fmt: skip
+    s.add_argument(
+        "--scene",
+        action="append",
+        required=True,
+        help="built-in scene name or scene file; repeat for several",
+    )
     s.add_argument("--seed", type=int, default=0, help="trial seed (randomisation, noise)")
     s.add_argument("--out", default="out/snapshots", help="output folder")
     s.add_argument("--backend", choices=("pybullet", "rigid-only"), default="pybullet")
@@ -111,6 +134,11 @@ def add_parsers(sub: Any) -> None:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--out", default=None, help="also write the JSON report here")
     c.set_defaults(func=cmd_calibrate)
+
+    r = sim.add_parser("urdf", help="write the hybrid arm's URDF")
+    r.add_argument("--out", default="-", help="file, or - for standard output")
+    r.add_argument("--rigid-only", action="store_true", help="the Rigid Only variant")
+    r.set_defaults(func=cmd_urdf)
 
 
 def run_guarded(func: Any, args: argparse.Namespace) -> int:

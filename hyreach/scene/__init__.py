@@ -18,6 +18,18 @@ from hyreach.scene.schema import (
 )
 
 __all__ = [
-    "SCHEMA_VERSION", "Box", "Capsule", "Cylinder", "Fruit", "GoalObject", "Jitter", "Lighting",
-    "Material", "PlantSpec", "Primitive", "Randomization", "Scene", "Sphere",
-]  # fmt: skip
+    "SCHEMA_VERSION",
+    "Box",
+    "Capsule",
+    "Cylinder",
+    "Fruit",
+    "GoalObject",
+    "Jitter",
+    "Lighting",
+    "Material",
+    "PlantSpec",
+    "Primitive",
+    "Randomization",
+    "Scene",
+    "Sphere",
+]

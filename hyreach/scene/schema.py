@@ -19,7 +19,9 @@ RGB = tuple[
     Annotated[float, Field(ge=0, le=1)],
 ]
 PositiveLength = Annotated[float, Field(gt=0, le=5.0)]
-TextureKind = Literal["plain", "wood", "wall", "leaf", "fruit", "metal", "bark", "fabric", "checker"]
+TextureKind = Literal[
+    "plain", "wood", "wall", "leaf", "fruit", "metal", "bark", "fabric", "checker"
+]
 
 SCHEMA_VERSION = 1
 
@@ -89,7 +91,9 @@ class GoalObject(_Model):
     @model_validator(mode="after")
     def _named(self) -> GoalObject:
         if self.shape.name != self.name:
-            raise ValueError(f"shape.name {self.shape.name!r} must equal the goal name {self.name!r}")
+            raise ValueError(
+                f"shape.name {self.shape.name!r} must equal the goal name {self.name!r}"
+            )
         return self
 
 
@@ -152,7 +156,7 @@ class Lighting(_Model):
 class Scene(_Model):
     """A scene file."""
 
-    schema_version: Literal[1] = SCHEMA_VERSION
+    schema_version: Literal[1] = 1
     name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")
     description: str = ""
     objects: tuple[Primitive, ...] = ()

@@ -10,6 +10,7 @@ derived from that sensor); the simulator's truth is on `truth`, for scoring only
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import threading
 from pathlib import Path
@@ -66,10 +67,15 @@ class PyBulletArm:
         note = (
             "PyBullet hybrid arm, the soft segment replaced by a rigid link of equal length"
             if self.config.rigid_only
-            else f"PyBullet hybrid arm, soft segment of {self.config.soft.n_links} spring-jointed links"
+            else f"PyBullet hybrid arm, soft segment of {self.config.soft.n_links} sprung links"
         )
-        return BackendInfo(kind=kind, capabilities=frozenset(caps), lower=self._lower.copy(),
-                           upper=self._upper.copy(), note=note)  # fmt: skip
+        return BackendInfo(
+            kind=kind,
+            capabilities=frozenset(caps),
+            lower=self._lower.copy(),
+            upper=self._upper.copy(),
+            note=note,
+        )
 
     # -- lifecycle -----------------------------------------------------------------------
     def _client(self) -> Any:
@@ -109,11 +115,14 @@ class PyBulletArm:
             pb.setTimeStep(self.config.time_step)
             pb.setPhysicsEngineParameter(numSolverIterations=50)
             urdf, layout = self._urdf_path()
-            self._arm_id = pb.loadURDF(str(urdf), useFixedBase=True,
-                                       flags=pb.URDF_USE_INERTIA_FROM_FILE)  # fmt: skip
+            self._arm_id = pb.loadURDF(
+                str(urdf), useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE
+            )
             self._index_joints(pb, layout)
             goals = {g.name: g.shape for g in inst.goals}
-            self._bodies: WorldBodies = build_world(pb, inst.obstacles, goals, self._cache / "assets", seed)
+            self._bodies: WorldBodies = build_world(
+                pb, inst.obstacles, goals, self._cache / "assets", seed
+            )
             self._scene = inst
             self._rng = np.random.default_rng(
                 self.config.sensor_seed if self.config.sensor_seed is not None else seed
@@ -148,10 +157,8 @@ class PyBulletArm:
     def close(self) -> None:
         with self._lock:
             if self._pb is not None:
-                try:
+                with contextlib.suppress(pybullet.error):
                     self._pb.disconnect()
-                except pybullet.error:
-                    pass
             self._pb = None
             self._closed = True
             self._scene = None
@@ -179,11 +186,16 @@ class PyBulletArm:
             moment = np.where(self._soft_axes == 0, m_xy[0], m_xy[1])
             tau = moment - sp.stiffness * (q + sp.stiffening * q**3)
             # viscous damping, implicit: a zero-velocity motor bounded by damping * |qdot|
-            pb.setJointMotorControlArray(self._arm_id, self._soft_idx, pb.VELOCITY_CONTROL,
-                                         targetVelocities=self._zeros,
-                                         forces=(sp.damping * np.abs(qd) + 1e-4).tolist())  # fmt: skip
-            pb.setJointMotorControlArray(self._arm_id, self._soft_idx, pb.TORQUE_CONTROL,
-                                         forces=tau.tolist())  # fmt: skip
+            pb.setJointMotorControlArray(
+                self._arm_id,
+                self._soft_idx,
+                pb.VELOCITY_CONTROL,
+                targetVelocities=self._zeros,
+                forces=(sp.damping * np.abs(qd) + 1e-4).tolist(),
+            )
+            pb.setJointMotorControlArray(
+                self._arm_id, self._soft_idx, pb.TORQUE_CONTROL, forces=tau.tolist()
+            )
         return float(np.abs(qd_all).max())
 
     def _chamber_moment(self) -> tuple[float, float]:
@@ -192,19 +204,29 @@ class PyBulletArm:
         sp = self.config.soft
         angles = np.deg2rad(np.asarray(self.arm.soft.chamber_angles_deg))
         force = self._pressures * KPA * sp.chamber_area
-        return (sp.chamber_offset * float(force @ np.sin(angles)),
-                -sp.chamber_offset * float(force @ np.cos(angles)))  # fmt: skip
+        return (
+            sp.chamber_offset * float(force @ np.sin(angles)),
+            -sp.chamber_offset * float(force @ np.cos(angles)),
+        )
 
     def actuate(self, u: Array) -> ActuationReport:
         clip = clip_actuation(u, self._lower, self._upper)  # LimitError before anything moves
         with self._lock:
             pb = self._require_reset()
             cfg = self.config
-            for j, q, spec in zip(self._rigid_idx, clip.applied[:N_JOINTS], self.arm.rigid.joints,
-                                  strict=True):  # fmt: skip
-                pb.setJointMotorControl2(self._arm_id, j, pb.POSITION_CONTROL, targetPosition=float(q),
-                                         force=spec.max_effort, maxVelocity=spec.max_velocity,
-                                         positionGain=0.3, velocityGain=1.0)  # fmt: skip
+            for j, q, spec in zip(
+                self._rigid_idx, clip.applied[:N_JOINTS], self.arm.rigid.joints, strict=True
+            ):
+                pb.setJointMotorControl2(
+                    self._arm_id,
+                    j,
+                    pb.POSITION_CONTROL,
+                    targetPosition=float(q),
+                    force=spec.max_effort,
+                    maxVelocity=spec.max_velocity,
+                    positionGain=0.3,
+                    velocityGain=1.0,
+                )
             self._pressures = clip.applied[N_JOINTS:].copy()
             self._stop.clear()  # stop() halts the motion in progress, not a later one
             calm_needed = max(1, round(cfg.settle_time / cfg.time_step))
@@ -226,16 +248,24 @@ class PyBulletArm:
                     settled = True
                     break
             pose = self.read_pose()
-        return ActuationReport(requested=np.asarray(u, dtype=float).copy(), applied=clip.applied,
-                               clipped=clip.clipped, pose=pose, settled=settled, steps=steps,
-                               sim_time=steps * cfg.time_step, stopped=stopped)  # fmt: skip
+        return ActuationReport(
+            requested=np.asarray(u, dtype=float).copy(),
+            applied=clip.applied,
+            clipped=clip.clipped,
+            pose=pose,
+            settled=settled,
+            steps=steps,
+            sim_time=steps * cfg.time_step,
+            stopped=stopped,
+        )
 
     def _hold(self, pb: Any) -> None:
         """Freeze the rigid joints where they are (the soft segment keeps its pressures)."""
         for j, spec in zip(self._rigid_idx, self.arm.rigid.joints, strict=True):
             q = pb.getJointState(self._arm_id, j)[0]
-            pb.setJointMotorControl2(self._arm_id, j, pb.POSITION_CONTROL, targetPosition=q,
-                                     force=spec.max_effort)  # fmt: skip
+            pb.setJointMotorControl2(
+                self._arm_id, j, pb.POSITION_CONTROL, targetPosition=q, force=spec.max_effort
+            )
 
     # -- sensing -------------------------------------------------------------------------
     def true_tip(self) -> Array:
@@ -261,18 +291,26 @@ class PyBulletArm:
         with self._lock:
             pb = self._require_reset()
             states = pb.getJointStates(self._arm_id, self._rigid_idx)
-            return JointState(positions=np.array([s[0] for s in states]),
-                              velocities=np.array([s[1] for s in states]),
-                              pressures=self._pressures.copy())  # fmt: skip
+            return JointState(
+                positions=np.array([s[0] for s in states]),
+                velocities=np.array([s[1] for s in states]),
+                pressures=self._pressures.copy(),
+            )
 
     def capture(self) -> CameraView:
         with self._lock:
             pb = self._require_reset()
             cam = self.arm.camera
-            frame = render(pb, camera_from_tip(self.true_tip(), cam), cam, self._scene.scene.lighting)
+            frame = render(
+                pb, camera_from_tip(self.true_tip(), cam), cam, self._scene.scene.lighting
+            )
             sensed = self.read_pose()
-            return CameraView(rgb=frame.rgb, T_world_cam=camera_from_tip(sensed.T_world_tip, cam),
-                              K=cam.K, stamp=self._sim_time)  # fmt: skip
+            return CameraView(
+                rgb=frame.rgb,
+                T_world_cam=camera_from_tip(sensed.T_world_tip, cam),
+                K=cam.K,
+                stamp=self._sim_time,
+            )
 
     # -- for the truth object and viewers -------------------------------------------------
     @property

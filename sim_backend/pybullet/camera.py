@@ -56,18 +56,27 @@ class Frame:
     segmentation: np.ndarray | None = None
 
 
-def render(pb: Any, T_world_cam: Array, camera: CameraSpec, lighting: Lighting,
-           with_truth: bool = False, width: int | None = None,
-           height: int | None = None) -> Frame:  # fmt: skip
+def render(
+    pb: Any,
+    T_world_cam: Array,
+    camera: CameraSpec,
+    lighting: Lighting,
+    with_truth: bool = False,
+    width: int | None = None,
+    height: int | None = None,
+) -> Frame:
     """Render from `T_world_cam` with the scene's lighting (shadows as configured)."""
     w = width or camera.width
     h = height or camera.height
-    spec = camera if (w, h) == (camera.width, camera.height) else camera.model_copy(
-        update={"width": w, "height": h}
+    spec = (
+        camera
+        if (w, h) == (camera.width, camera.height)
+        else camera.model_copy(update={"width": w, "height": h})
     )
     flags = 0 if with_truth else pb.ER_NO_SEGMENTATION_MASK
     _, _, rgba, depth_buf, seg = pb.getCameraImage(
-        w, h,
+        w,
+        h,
         viewMatrix=view_matrix(T_world_cam),
         projectionMatrix=projection_matrix(spec),
         renderer=pb.ER_TINY_RENDERER,
@@ -78,7 +87,7 @@ def render(pb: Any, T_world_cam: Array, camera: CameraSpec, lighting: Lighting,
         lightDiffuseCoeff=lighting.diffuse,
         lightSpecularCoeff=lighting.specular,
         flags=flags,
-    )  # fmt: skip
+    )
     rgb = np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[:, :, :3].copy()
     if not with_truth:
         return Frame(rgb=rgb)

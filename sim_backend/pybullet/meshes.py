@@ -21,7 +21,10 @@ Mesh = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # vertices, normal
 def box_mesh(size: tuple[float, float, float], scale: float) -> Mesh:
     """Box of full extents `size`: 6 faces of 2 triangles, UVs in metres / `scale`."""
     hx, hy, hz = (s / 2 for s in size)
-    verts, norms, uvs, faces = [], [], [], []
+    verts: list[np.ndarray] = []
+    norms: list[np.ndarray] = []
+    uvs: list[list[float]] = []
+    faces: list[list[int]] = []
     for axis in range(3):
         for sign in (-1.0, 1.0):
             u_ax, v_ax = [a for a in range(3) if a != axis]
@@ -73,7 +76,9 @@ def _revolve(profile: list[tuple[float, float, float]], scale: float, segments: 
     return np.array(verts), np.array(norms), np.array(uvs), np.array(faces)
 
 
-def _profile_cylinder(radius: float, length: float, cap_r: float = 0.0) -> list[tuple[float, float, float]]:
+def _profile_cylinder(
+    radius: float, length: float, cap_r: float = 0.0
+) -> list[tuple[float, float, float]]:
     h = length / 2
     pts: list[tuple[float, float, float]] = []
     s = 0.0
@@ -103,8 +108,14 @@ def primitive_mesh(prim: Primitive, scale: float) -> Mesh:
     if isinstance(prim, Cylinder):
         h = prim.length / 2
         r = prim.radius
-        prof = [(0.0, -h, 0.0), (r, -h, r), (r, -h, r), (r, h, r + prim.length),
-                (r, h, r + prim.length), (0.0, h, 2 * r + prim.length)]  # fmt: skip
+        prof = [
+            (0.0, -h, 0.0),
+            (r, -h, r),
+            (r, -h, r),
+            (r, h, r + prim.length),
+            (r, h, r + prim.length),
+            (0.0, h, 2 * r + prim.length),
+        ]
         return _revolve(prof, scale)
     if isinstance(prim, Sphere):
         r = prim.radius
@@ -121,7 +132,10 @@ def obj_text(mesh: Mesh) -> str:
     lines = [f"v {a:.6f} {b:.6f} {c:.6f}" for a, b, c in v]
     lines += [f"vt {a:.6f} {b:.6f}" for a, b in uv]
     lines += [f"vn {a:.6f} {b:.6f} {c:.6f}" for a, b, c in n]
-    lines += [f"f {a + 1}/{a + 1}/{a + 1} {b + 1}/{b + 1}/{b + 1} {c + 1}/{c + 1}/{c + 1}" for a, b, c in f]
+    lines += [
+        f"f {a + 1}/{a + 1}/{a + 1} {b + 1}/{b + 1}/{b + 1} {c + 1}/{c + 1}/{c + 1}"
+        for a, b, c in f
+    ]
     return "\n".join(lines) + "\n"
 
 

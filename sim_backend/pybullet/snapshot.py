@@ -14,20 +14,31 @@ EYE = (0.2, -1.3, 0.85)  # m, world frame: left of the table, above it
 TARGET = (0.55, 0.0, 0.18)
 
 
-def third_person_rgb(arm: PyBulletArm, width: int = 640, height: int = 480,
-                     eye: tuple[float, float, float] = EYE,
-                     target: tuple[float, float, float] = TARGET) -> np.ndarray:  # fmt: skip
+def third_person_rgb(
+    arm: PyBulletArm,
+    width: int = 640,
+    height: int = 480,
+    eye: tuple[float, float, float] = EYE,
+    target: tuple[float, float, float] = TARGET,
+) -> np.ndarray:
     """RGB (height, width, 3) uint8 of the whole scene and arm from a fixed observer camera."""
     pb: Any = arm.client
     view = pb.computeViewMatrix(eye, target, [0, 0, 1])
     proj = pb.computeProjectionMatrixFOV(50.0, width / height, 0.05, 6.0)
     light = arm.scene_lighting
     _, _, rgba, _, _ = pb.getCameraImage(
-        width, height, view, proj, renderer=pb.ER_TINY_RENDERER, shadow=1 if light.shadows else 0,
-        lightDirection=list(light.direction), lightAmbientCoeff=light.ambient,
-        lightDiffuseCoeff=light.diffuse, lightSpecularCoeff=light.specular,
+        width,
+        height,
+        view,
+        proj,
+        renderer=pb.ER_TINY_RENDERER,
+        shadow=1 if light.shadows else 0,
+        lightDirection=list(light.direction),
+        lightAmbientCoeff=light.ambient,
+        lightDiffuseCoeff=light.diffuse,
+        lightSpecularCoeff=light.specular,
         flags=pb.ER_NO_SEGMENTATION_MASK,
-    )  # fmt: skip
+    )
     return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
 
 

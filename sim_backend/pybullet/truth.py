@@ -33,7 +33,9 @@ class PyBulletTruth:
     def goal_positions(self) -> dict[str, Array]:
         pb = self._arm.client
         bodies = self._arm._bodies
-        return {n: np.asarray(pb.getBasePositionAndOrientation(b)[0]) for n, b in bodies.goals.items()}
+        return {
+            n: np.asarray(pb.getBasePositionAndOrientation(b)[0]) for n, b in bodies.goals.items()
+        }
 
     def contacts(self) -> ContactReport:
         a = self._arm
@@ -54,16 +56,29 @@ class PyBulletTruth:
             for link in tip_links:
                 if pb.getClosestPoints(a._arm_id, body, TOUCH_DISTANCE, linkIndexA=link):
                     tips.add(name)
-        return ContactReport(rigid=tuple(sorted(rigid)), soft=tuple(sorted(soft)),
-                             soft_links=len(soft_links), tip_goals=tuple(sorted(tips)))  # fmt: skip
+        return ContactReport(
+            rigid=tuple(sorted(rigid)),
+            soft=tuple(sorted(soft)),
+            soft_links=len(soft_links),
+            tip_goals=tuple(sorted(tips)),
+        )
 
-    def render(self, T_world_cam: Array, width: int | None = None, height: int | None = None) -> Frame:
+    def render(
+        self, T_world_cam: Array, width: int | None = None, height: int | None = None
+    ) -> Frame:
         """RGB + metric depth + segmentation from any camera pose (evaluation, oracle ablation)."""
         a = self._arm
         scene = a._scene
         assert scene is not None
-        return render(a.client, T_world_cam, a.arm.camera, scene.scene.lighting, with_truth=True,
-                      width=width, height=height)  # fmt: skip
+        return render(
+            a.client,
+            T_world_cam,
+            a.arm.camera,
+            scene.scene.lighting,
+            with_truth=True,
+            width=width,
+            height=height,
+        )
 
     def body_names(self) -> dict[int, str]:
         """PyBullet body id -> scene object name (to read segmentation renders)."""

@@ -59,8 +59,16 @@ def _inertia_cylinder(m: float, r: float, h: float, scale: float = 1.0) -> str:
     return f'<inertia ixx="{ixx:.6g}" iyy="{ixx:.6g}" izz="{izz:.6g}" ixy="0" ixz="0" iyz="0"/>'
 
 
-def _link(name: str, m: float, r: float, seg: np.ndarray, rgba: str, capsule: bool = True,
-          start: float = 0.0, inertia_scale: float = 1.0) -> str:  # fmt: skip
+def _link(
+    name: str,
+    m: float,
+    r: float,
+    seg: np.ndarray,
+    rgba: str,
+    capsule: bool = True,
+    start: float = 0.0,
+    inertia_scale: float = 1.0,
+) -> str:
     """A link whose body runs along `seg` from the link origin, optionally starting `start`
     metres along it."""
     n = float(np.linalg.norm(seg))
@@ -83,19 +91,31 @@ def _link(name: str, m: float, r: float, seg: np.ndarray, rgba: str, capsule: bo
     )
 
 
-def _joint(name: str, kind: str, parent: str, child: str, xyz: np.ndarray, rpy: np.ndarray,
-           axis: str = "0 0 1", limits: tuple[float, float, float, float] | None = None) -> str:  # fmt: skip
+def _joint(
+    name: str,
+    kind: str,
+    parent: str,
+    child: str,
+    xyz: np.ndarray,
+    rpy: np.ndarray,
+    axis: str = "0 0 1",
+    limits: tuple[float, float, float, float] | None = None,
+) -> str:
     lim = ""
     if limits is not None:
         lo, hi, effort, vel = limits
-        lim = f'<limit lower="{lo:.6g}" upper="{hi:.6g}" effort="{effort:.6g}" velocity="{vel:.6g}"/>'
+        lim = (
+            f'<limit lower="{lo:.6g}" upper="{hi:.6g}" effort="{effort:.6g}" velocity="{vel:.6g}"/>'
+        )
     return (
         f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
         f'<origin xyz="{_fmt(xyz)}" rpy="{_fmt(rpy)}"/><axis xyz="{axis}"/>{lim}</joint>'
     )
 
 
-def build_urdf(arm: ArmDescription, soft: SoftPhysics, rigid_only: bool = False) -> tuple[str, ArmLayout]:
+def build_urdf(
+    arm: ArmDescription, soft: SoftPhysics, rigid_only: bool = False
+) -> tuple[str, ArmLayout]:
     """The arm's URDF text and the names of its parts."""
     parts: list[str] = [f'<?xml version="1.0"?><robot name="hyreach_{arm.rigid.name}">']
     parts.append(
@@ -120,8 +140,17 @@ def build_urdf(arm: ArmDescription, soft: SoftPhysics, rigid_only: bool = False)
             prev = joints[i - 1]
             xyz, rpy = np.array([prev.a, 0.0, prev.d]), np.array([prev.alpha, 0.0, 0.0])
         jn = f"joint_{i + 1}"
-        parts.append(_joint(jn, "revolute", parent, name, xyz, rpy,
-                            limits=(j.lower, j.upper, j.max_effort, j.max_velocity)))  # fmt: skip
+        parts.append(
+            _joint(
+                jn,
+                "revolute",
+                parent,
+                name,
+                xyz,
+                rpy,
+                limits=(j.lower, j.upper, j.max_effort, j.max_velocity),
+            )
+        )
         rigid_joints.append(jn)
         rigid_links.append(name)
         parent = name
@@ -130,8 +159,16 @@ def build_urdf(arm: ArmDescription, soft: SoftPhysics, rigid_only: bool = False)
         '<link name="flange"><inertial><mass value="0.01"/><inertia ixx="1e-6" iyy="1e-6" '
         'izz="1e-6" ixy="0" ixz="0" iyz="0"/></inertial></link>'
     )
-    parts.append(_joint("flange_fixed", "fixed", parent, "flange",
-                        np.array([last.a, 0.0, last.d]), np.array([last.alpha, 0.0, 0.0])))  # fmt: skip
+    parts.append(
+        _joint(
+            "flange_fixed",
+            "fixed",
+            parent,
+            "flange",
+            np.array([last.a, 0.0, last.d]),
+            np.array([last.alpha, 0.0, 0.0]),
+        )
+    )
     mount = np.array([0.0, 0.0, arm.rigid.mount_length])
     parts.append(_link("mount", 0.1, radii[-1], mount, RIGID_RGBA))
     parts.append(_joint("mount_fixed", "fixed", "flange", "mount", np.zeros(3), np.zeros(3)))
@@ -150,18 +187,36 @@ def build_urdf(arm: ArmDescription, soft: SoftPhysics, rigid_only: bool = False)
         n = soft.n_links
         h = L / n
         link_mass = soft.mass / n
-        prev_link, offset = "mount", mount + [0.0, 0.0, h / 2]
+        prev_link, offset = "mount", mount + np.array([0.0, 0.0, h / 2])
         for k in range(n):
             length = h if k < n - 1 else h / 2
             name = f"soft_{k}"
             m = link_mass if k < n - 1 else link_mass / 2
-            parts.append(_link(name, m, r, np.array([0.0, 0.0, length]), SOFT_RGBA, capsule=False,
-                               inertia_scale=soft.inertia_scale))  # fmt: skip
+            parts.append(
+                _link(
+                    name,
+                    m,
+                    r,
+                    np.array([0.0, 0.0, length]),
+                    SOFT_RGBA,
+                    capsule=False,
+                    inertia_scale=soft.inertia_scale,
+                )
+            )
             axis = k % 2
             jn = f"soft_joint_{k}"
-            parts.append(_joint(jn, "revolute", prev_link, name, offset, np.zeros(3),
-                                axis="1 0 0" if axis == 0 else "0 1 0",
-                                limits=(-soft.joint_limit, soft.joint_limit, 50.0, 20.0)))  # fmt: skip
+            parts.append(
+                _joint(
+                    jn,
+                    "revolute",
+                    prev_link,
+                    name,
+                    offset,
+                    np.zeros(3),
+                    axis="1 0 0" if axis == 0 else "0 1 0",
+                    limits=(-soft.joint_limit, soft.joint_limit, 50.0, 20.0),
+                )
+            )
             soft_joints.append(jn)
             soft_links.append(name)
             axes.append(axis)
@@ -172,8 +227,11 @@ def build_urdf(arm: ArmDescription, soft: SoftPhysics, rigid_only: bool = False)
         f'<link name="tip"><inertial><mass value="{tip_mass:.6g}"/>'
         f"{_inertia_cylinder(tip_mass, 0.01, 0.01, soft.inertia_scale)}</inertial></link>"
     )
-    parts.append(_joint("tip_fixed", "fixed", tip_parent, "tip",
-                        np.array([0.0, 0.0, tip_offset]), np.zeros(3)))  # fmt: skip
+    parts.append(
+        _joint(
+            "tip_fixed", "fixed", tip_parent, "tip", np.array([0.0, 0.0, tip_offset]), np.zeros(3)
+        )
+    )
     parts.append("</robot>")
     layout = ArmLayout(
         rigid_joints=tuple(rigid_joints),

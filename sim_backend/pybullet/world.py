@@ -49,7 +49,9 @@ class TextureCache:
         return self._ids[path]
 
 
-def add_primitive(pb: Any, prim: Primitive, cache_dir: Path, textures: TextureCache, seed: int) -> int:
+def add_primitive(
+    pb: Any, prim: Primitive, cache_dir: Path, textures: TextureCache, seed: int
+) -> int:
     """Create one static, textured body for `prim` and return its id."""
     mesh = mesh_file(prim, prim.material.texture_scale, cache_dir)
     visual = pb.createVisualShape(pb.GEOM_MESH, fileName=str(mesh), rgbaColor=[1, 1, 1, 1])
@@ -60,12 +62,19 @@ def add_primitive(pb: Any, prim: Primitive, cache_dir: Path, textures: TextureCa
         basePosition=list(prim.position),
         baseOrientation=pb.getQuaternionFromEuler(list(prim.rpy)),
     )
-    pb.changeVisualShape(body, -1, textureUniqueId=textures.texture_id(prim, seed), rgbaColor=[1, 1, 1, 1])
+    pb.changeVisualShape(
+        body, -1, textureUniqueId=textures.texture_id(prim, seed), rgbaColor=[1, 1, 1, 1]
+    )
     return int(body)
 
 
-def build_world(pb: Any, obstacles: tuple[Primitive, ...], goals: dict[str, Primitive],
-                cache_dir: Path, seed: int) -> WorldBodies:  # fmt: skip
+def build_world(
+    pb: Any,
+    obstacles: tuple[Primitive, ...],
+    goals: dict[str, Primitive],
+    cache_dir: Path,
+    seed: int,
+) -> WorldBodies:
     """Add all obstacles and goal objects; texture seeds derive from `seed` and each object."""
     textures = TextureCache(pb, cache_dir)
     bodies = WorldBodies()

@@ -22,7 +22,9 @@ def test_zero_pose_matches_the_published_ur5e_geometry():
 def test_every_frame_is_a_proper_rigid_transform(q):
     frames = rigid_fk(q, DEFAULT_ARM)
     R = frames[..., :3, :3]
-    np.testing.assert_allclose(np.einsum("...ji,...jk->...ik", R, R), np.broadcast_to(np.eye(3), R.shape), atol=1e-10)
+    np.testing.assert_allclose(
+        np.einsum("...ji,...jk->...ik", R, R), np.broadcast_to(np.eye(3), R.shape), atol=1e-10
+    )
     np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-10)
 
 

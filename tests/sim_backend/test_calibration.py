@@ -2,7 +2,13 @@
 
 import numpy as np
 
-from sim_backend.calibration import HANGING_JOINTS, calibrate, fit_from_samples, measure, pressure_grid
+from sim_backend.calibration import (
+    HANGING_JOINTS,
+    calibrate,
+    fit_from_samples,
+    measure,
+    pressure_grid,
+)
 from sim_backend.pybullet.backend import PyBulletArm
 
 

@@ -45,7 +45,7 @@ def test_camera_pose_and_intrinsics_agree_with_the_render(arm):
         if p_cam[2] <= 0:
             continue
         u, v, w = view.K @ p_cam
-        col, row = int(round(u / w)), int(round(v / w))
+        col, row = round(u / w), round(v / w)
         if 2 <= col < 318 and 2 <= row < 238:
             body = frame.segmentation[row, col]
             if names.get(int(body)) == name:

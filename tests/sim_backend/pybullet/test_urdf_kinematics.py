@@ -51,8 +51,11 @@ def test_link_frames_match_dh_fk(loaded):
         np.testing.assert_allclose(_link_pose(pb, body, links["flange"]), frames[6], atol=1e-5)
         soft_base = soft_base_frames(frames[6:7], DEFAULT_ARM)[0]
         mount = _link_pose(pb, body, links["mount"])
-        np.testing.assert_allclose(mount[:3, 3] + mount[:3, 2] * DEFAULT_ARM.rigid.mount_length,
-                                   soft_base[:3, 3], atol=1e-5)  # fmt: skip
+        np.testing.assert_allclose(
+            mount[:3, 3] + mount[:3, 2] * DEFAULT_ARM.rigid.mount_length,
+            soft_base[:3, 3],
+            atol=1e-5,
+        )
 
 
 def test_straight_chain_tip_matches_model_tip(loaded):

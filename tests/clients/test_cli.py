@@ -1,0 +1,47 @@
+"""The `hyreach` command line, called as a user would."""
+
+import json
+import subprocess
+import sys
+
+import cv2
+
+from clients.cli.main import main
+
+
+def test_scenes_lists_the_four_paper_environments(capsys):
+    assert main(["scenes", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {r["name"] for r in rows} >= {"open", "obstacle", "clutter", "holes"}
+    assert all(r["goals"] for r in rows)
+
+
+def test_snapshot_writes_both_pictures_and_prints_the_pose(tmp_path, capsys):
+    assert main(["sim", "snapshot", "--scene", "holes", "--seed", "2", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    tip = cv2.imread(out["files"]["tip_camera"])
+    world = cv2.imread(out["files"]["third_person"])
+    assert tip.shape == (240, 320, 3) and world.shape == (480, 640, 3)
+    assert len(out["tip_pose_sensed"]["position_m"]) == 3
+    assert len(out["tip_pose_sensed"]["quaternion_xyzw"]) == 4
+    assert out["scene"] == "holes" and out["seed"] == 2
+
+
+def test_a_bad_scene_file_is_one_clear_message(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nhome: [0, 0, 0]\n")
+    assert main(["sim", "snapshot", "--scene", str(bad), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml" in err and "home" in err
+    assert not list(tmp_path.glob("*.png"))
+
+
+def test_urdf_goes_to_stdout(capsys):
+    assert main(["sim", "urdf"]) == 0
+    assert capsys.readouterr().out.startswith("<?xml")
+
+
+def test_console_script_is_installed():
+    exe = sys.prefix + "/bin/hyreach"
+    result = subprocess.run([exe, "sim", "--help"], capture_output=True, text=True, check=False)
+    assert result.returncode == 0 and "snapshot" in result.stdout
