@@ -96,7 +96,7 @@ def test_malformed_commands_move_nothing(backend, bad):
 
 def test_stop_from_another_thread_halts_the_move(backend):
     u = _home(backend)
-    u[0] += 4.0  # a long move: over a second of motion at 180 deg/s
+    u[3] += 4.0  # a long wrist move (every backend moves wrist_1): over a second at 180 deg/s
     done = threading.Event()
 
     def press_stop() -> None:
@@ -114,7 +114,7 @@ def test_stop_from_another_thread_halts_the_move(backend):
         presser.join()
     assert rep.stopped and not rep.settled
     assert time.perf_counter() - t0 < 5.0
-    assert abs(backend.joint_state().positions[0] - u[0]) > 1.0
+    assert abs(backend.joint_state().positions[3] - u[3]) > 1.0
     back = backend.actuate(_home(backend))  # the next command runs normally
     assert back.settled and not back.stopped
 
