@@ -95,8 +95,8 @@ class OccupancyGrid:
 
     def clearance(self, unknown: UnknownPolicy = "occupied") -> Array:
         """Distance field (nx, ny, nz) m: a lower bound of the distance from each voxel centre to
-        the nearest blocked voxel (0 in and next to blocked voxels; cached). Cells beyond the grid count as blocked when
-        `unknown` is "occupied"."""
+        the nearest blocked voxel (0 in and next to blocked voxels; cached). Cells beyond the
+        grid count as blocked when `unknown` is "occupied"."""
         if unknown not in self._clearance:
             blocked = self.states == OCCUPIED
             if unknown == "occupied":
@@ -110,7 +110,7 @@ class OccupancyGrid:
                 d = ndimage.distance_transform_edt(~blocked) * self.voxel
             d = d[1:-1, 1:-1, 1:-1]
             # centre-to-centre distance -> a lower bound of the distance to the nearest blocked
-            # voxel's surface (no point of a voxel is farther than half its diagonal from its centre)
+            # voxel's surface (no point of a voxel lies beyond half its diagonal from its centre)
             self._clearance[unknown] = np.maximum(d - self.voxel * np.sqrt(3) / 2, 0.0)
         return self._clearance[unknown]
 
