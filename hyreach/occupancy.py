@@ -91,7 +91,10 @@ class OccupancyGrid:
         """Whether each point (..., 3) lies in an occupied voxel (or, by `unknown`, an
         unobserved one)."""
         s = self.lookup(points)
-        return (s == OCCUPIED) | ((s == UNKNOWN) if unknown == "occupied" else False)
+        out: NDArray[np.bool_] = s == OCCUPIED
+        if unknown == "occupied":
+            out |= s == UNKNOWN
+        return out
 
     def clearance(self, unknown: UnknownPolicy = "occupied") -> Array:
         """Distance field (nx, ny, nz) m: a lower bound of the distance from each voxel centre to

@@ -277,12 +277,15 @@ def test_clutter_fruits_heavily_occluded() -> None:
 
 
 def test_holes_goals_hidden_from_home_but_seen_through_the_hole() -> None:
-    beside = [np.array(p) for p in ((0.67, 0.26, 0.27), (0.67, 0.2, 0.27), (0.64, 0.17, 0.3))]
+    # viewpoints higher up in front of the hole look down through it
+    eyes = ((0.62, 0.0, 0.46), (0.6, 0.04, 0.48), (0.62, -0.05, 0.48), (0.58, 0.0, 0.5))
+    beside = [np.array(p) for p in eyes]
     for inst in _instances("holes"):
         client, names = _world(inst)
         for g in inst.goals:
             assert _seen_fraction(client, names, HOME_TIP, g) == 0.0, g.name
-            assert max(_seen_fraction(client, names, eye, g) for eye in beside) > 0.5, g.name
+            # (a single eye can see at most about half of a convex object)
+            assert max(_seen_fraction(client, names, eye, g) for eye in beside) > 0.3, g.name
         client.disconnect()
 
 

@@ -1,0 +1,111 @@
+"""The compiled feasibility checker against a plain numpy reference, and its modes."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hyreach import DEFAULT_ARM, LimitError, backbone_points, tip_pose
+from hyreach.occupancy import FREE, OCCUPIED, OccupancyGrid
+from hyreach.rigid_fk import rigid_fk
+from workers.planning.checker import FeasibilityChecker
+from workers.planning.problem import HOME
+
+
+def _random_configs(n, seed):
+    rng = np.random.default_rng(seed)
+    u = np.asarray(HOME) + np.c_[rng.uniform(-0.8, 0.8, (n, 6)), np.zeros((n, 3))]
+    u[:, 6:] = rng.uniform(0, 100, (n, 3))
+    return u
+
+
+def test_points_mode_counts_soft_backbone_points_in_occupied_voxels(scene_grids):
+    _, grid = scene_grids["clutter"]
+    checker = FeasibilityChecker(grid, DEFAULT_ARM, tau=5, mode="points")
+    u = _random_configs(400, 1)
+    _, soft = checker.counts(u)
+    bb = backbone_points(u, DEFAULT_ARM)
+    # outside the grid is unknown, and unknown counts as occupied by default
+    ref = grid.blocked(bb.points[:, bb.is_soft], "occupied").sum(axis=1)
+    np.testing.assert_array_equal(soft, ref)
+    assert ref.max() > 0  # the sample does touch things
+
+
+def test_rigid_capsules_are_checked_conservatively(scene_grids):
+    _, grid = scene_grids["obstacle"]
+    checker = FeasibilityChecker(grid, DEFAULT_ARM)
+    u = _random_configs(200, 2)
+    rigid, _ = checker.counts(u)
+    # reference: the true distance from the rigid polyline (dense) to occupied voxel centres
+    occ = grid.centers(np.argwhere(grid.states == OCCUPIED))
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(occ)
+    frames = rigid_fk(u[:, :6], DEFAULT_ARM)
+    pts = frames[:, :, :3, 3]
+    soft_base = pts[:, 6] + frames[:, 6, :3, 2] * DEFAULT_ARM.rigid.mount_length
+    poly = np.concatenate([pts, soft_base[:, None]], axis=1)
+    radii = DEFAULT_ARM.rigid.link_radii
+    t = np.linspace(0, 1, 60)[None, :, None]
+    touching = np.zeros(len(u), dtype=bool)
+    for s in range(1, 7):
+        seg = poly[:, s, None] + t * (poly[:, s + 1, None] - poly[:, s, None])  # (B, 60, 3)
+        d, _ = tree.query(seg.reshape(-1, 3))
+        touching |= (d.reshape(len(u), -1) - grid.voxel * np.sqrt(3) / 2 < radii[s]).any(axis=1)
+    assert touching.any()
+    assert np.all(rigid[touching] > 0)  # whatever truly touches is reported (no false "clear")
+
+
+def test_no_shape_ignores_the_backbone():
+    grid = OccupancyGrid.empty([-0.5, -0.7, -0.05], [1.2, 0.7, 1.0], 0.01, fill=FREE)
+    u = np.asarray(HOME, float)
+    bb = backbone_points(u, DEFAULT_ARM)
+    # a slab across the middle of the soft segment, clear of the tip
+    mid = bb.points[0, bb.is_soft][12]
+    idx, _ = grid.index(mid)
+    grid.states[idx[0] - 3 : idx[0] + 4, idx[1] - 3 : idx[1] + 4, idx[2] - 3 : idx[2] + 4] = (
+        OCCUPIED
+    )
+    ours = FeasibilityChecker(grid, DEFAULT_ARM, tau=2, mode="points")
+    no_shape = FeasibilityChecker(grid, DEFAULT_ARM, mode="tip")
+    assert not ours.feasible(u)[0]
+    assert no_shape.feasible(u)[0]
+    # ...but a blocked tip is still seen
+    tip = tip_pose(u, DEFAULT_ARM)[0, :3, 3]
+    j, _ = grid.index(tip)
+    grid2 = OccupancyGrid(grid.states.copy(), grid.origin, grid.voxel)
+    grid2.states[tuple(j)] = OCCUPIED
+    assert not FeasibilityChecker(grid2, DEFAULT_ARM, mode="tip").feasible(u)[0]
+
+
+def test_rigid_only_makes_the_segment_strict(scene_grids):
+    _, grid = scene_grids["clutter"]
+    u = _random_configs(400, 3)
+    ours = FeasibilityChecker(grid, DEFAULT_ARM, tau=10, mode="points").check(u)
+    strict = FeasibilityChecker(grid, DEFAULT_ARM, rigid_only=True).check(u)
+    assert not np.any(strict.feasible & ~ours.feasible)
+    assert np.any(ours.feasible & ~strict.feasible)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 25))
+def test_tau_is_a_monotone_budget(tau):
+    grid = OccupancyGrid.empty([-0.5, -0.7, -0.05], [1.2, 0.7, 1.0], 0.02, fill=FREE)
+    grid.states[60:, :, :20] = OCCUPIED
+    u = _random_configs(200, 4)
+    lo = FeasibilityChecker(grid, DEFAULT_ARM, tau=tau).check(u)
+    want = (lo.rigid_hits == 0) & (lo.soft_hits <= tau) & (lo.soft_inside == 0)
+    assert np.all(lo.feasible == want)
+    pts = FeasibilityChecker(grid, DEFAULT_ARM, tau=tau, mode="points").check(u)
+    assert np.all(pts.feasible == ((pts.rigid_hits == 0) & (pts.soft_hits <= tau)))
+
+
+def test_bad_inputs_are_refused(scene_grids):
+    _, grid = scene_grids["open"]
+    with pytest.raises(LimitError, match="tau"):
+        FeasibilityChecker(grid, DEFAULT_ARM, tau=26)
+    checker = FeasibilityChecker(grid, DEFAULT_ARM)
+    with pytest.raises(LimitError, match="shape"):
+        checker.check(np.zeros((2, 8)))
+    with pytest.raises(LimitError, match="finite"):
+        checker.check(np.full(9, np.nan))

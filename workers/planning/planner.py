@@ -1,0 +1,216 @@
+"""The planning entry point: validate a request, turn goal candidates into feasible goal
+configurations by IK, search with RRT*, shortcut, densify into waypoints for the controller."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from hyreach.actuation import validate_actuation
+from hyreach.arm_description import N_JOINTS, ArmDescription
+from hyreach.backbone import tip_pose
+from hyreach.errors import LimitError
+from hyreach.occupancy import OccupancyGrid
+from hyreach.se3 import Array
+from workers.planning.checker import FeasibilityChecker
+from workers.planning.edges import path_cost
+from workers.planning.ik import solve_ik
+from workers.planning.problem import GoalCandidate, Plan, PlannerSettings, PlanningError
+from workers.planning.rrt_star import RRTStar
+from workers.planning.shortcut import densify, shortcut
+
+WAYPOINT_STEP = 0.15  # metric units between executed waypoints
+MAX_GOAL_CONFIGS = 6  # per candidate
+IK_ROUNDS = 4
+MOTION_MARGIN = 0.003  # m: clearance added to every check so edges are safe between samples
+
+
+def target_balls(candidates: list[GoalCandidate]) -> list[tuple[Array, float]]:
+    """(centre, radius) of the distinct goal objects the candidates name."""
+    balls: dict[tuple[float, ...], float] = {}
+    for c in candidates:
+        if c.target is not None:
+            key = tuple(round(x, 4) for x in c.target)
+            balls[key] = max(balls.get(key, 0.0), c.target_radius)
+    return [(np.asarray(k), r) for k, r in balls.items()]
+
+
+def max_reach(arm: ArmDescription) -> float:
+    """Farthest the tip can be from the shoulder (m): every link and the soft segment straight."""
+    dh = arm.dh
+    return float(
+        np.abs(dh[1:, 0]).sum() + np.abs(dh[:, 1]).sum() + arm.rigid.mount_length + arm.soft.length
+    )
+
+
+def check_workspace(
+    grid: OccupancyGrid, arm: ArmDescription, candidates: list[GoalCandidate]
+) -> None:
+    """Refuse goal candidates outside the grid or beyond the arm's reach, naming them."""
+    shoulder = np.array([0.0, 0.0, arm.dh[0, 0]])
+    reach = max_reach(arm)
+    for i, c in enumerate(candidates):
+        p = np.asarray(c.position)
+        if np.any(p < grid.origin) or np.any(p >= grid.upper):
+            raise LimitError(
+                f"goal candidate {i} at {p.round(3).tolist()} m is outside the planning "
+                f"grid {grid.origin.round(3).tolist()}..{grid.upper.round(3).tolist()}"
+            )
+        if np.linalg.norm(p - shoulder) > reach:
+            raise LimitError(
+                f"goal candidate {i} at {p.round(3).tolist()} m is beyond the arm's reach "
+                f"({reach:.2f} m from the shoulder)"
+            )
+
+
+def make_checker(
+    grid: OccupancyGrid,
+    arm: ArmDescription,
+    settings: PlannerSettings,
+    carve: list[tuple[Array, float]] | None = None,
+) -> FeasibilityChecker:
+    """The checker a method plans with: ours (whole backbone, soft <= tau), no-shape (end
+    effector only) or rigid-only (every link strict)."""
+    if settings.method == "no-shape":
+        return FeasibilityChecker(
+            grid, arm, tau=0, mode="tip", carve=carve, motion_margin=MOTION_MARGIN
+        )
+    if settings.method == "rigid-only":
+        return FeasibilityChecker(
+            grid, arm, tau=0, rigid_only=True, carve=carve, motion_margin=MOTION_MARGIN
+        )
+    if settings.tau > arm.backbone.n_soft:
+        raise LimitError(f"tau must be in 0..{arm.backbone.n_soft}, got {settings.tau}")
+    return FeasibilityChecker(
+        grid,
+        arm,
+        tau=settings.tau,
+        mode=settings.soft_contact,
+        carve=carve,
+        motion_margin=MOTION_MARGIN,
+    )
+
+
+def planning_bounds(
+    arm: ArmDescription, start: Array, settings: PlannerSettings
+) -> tuple[Array, Array]:
+    """Joint bounds: the start +- the joint margins, within the arm's limits; pressures over
+    their range (zero for the Rigid Only arm)."""
+    lower, upper = arm.actuation_lower.copy(), arm.actuation_upper.copy()
+    margin = np.asarray(settings.joint_margin)
+    lower[:N_JOINTS] = np.maximum(lower[:N_JOINTS], start[:N_JOINTS] - margin)
+    upper[:N_JOINTS] = np.minimum(upper[:N_JOINTS], start[:N_JOINTS] + margin)
+    if settings.method == "rigid-only":
+        upper[N_JOINTS:] = 0.0
+    return lower, upper
+
+
+def metric_weights(arm: ArmDescription, settings: PlannerSettings) -> Array:
+    """(9,) weights: 1 per radian, `pressure_weight` per kPa."""
+    return np.r_[np.ones(N_JOINTS), np.full(3, settings.pressure_weight)]
+
+
+def goal_configurations(
+    checker: FeasibilityChecker,
+    arm: ArmDescription,
+    start: Array,
+    candidates: list[GoalCandidate],
+    lower: Array,
+    upper: Array,
+    settings: PlannerSettings,
+    rng: np.random.Generator,
+) -> tuple[Array, Array]:
+    """Feasible IK solutions (G, 9) for the candidates and the candidate index of each (G,).
+    Each candidate gets up to `IK_ROUNDS` rounds of `ik_seeds` seeds (the start, small
+    perturbations of it, then uniform draws) until it has a feasible solution."""
+    sols, owner = [], []
+    for ci, cand in enumerate(candidates):
+        for rnd in range(IK_ROUNDS):
+            seeds = lower + rng.random((settings.ik_seeds, 9)) * (upper - lower)
+            if rnd == 0:
+                seeds[0] = start
+                seeds[1:4, :N_JOINTS] = start[:N_JOINTS] + rng.normal(0, 0.2, (3, N_JOINTS))
+            u, pe, ae = solve_ik(
+                arm, np.asarray(cand.position), np.asarray(cand.approach), seeds, lower, upper
+            )
+            u = u[(pe <= cand.position_tolerance) & (ae <= cand.angle_tolerance)]
+            u = u[checker.feasible(u)] if len(u) else u
+            if len(u):
+                u = u[np.argsort(np.linalg.norm(u - start, axis=1))][:MAX_GOAL_CONFIGS]
+                sols.append(u)
+                owner += [ci] * len(u)
+                break
+    if not sols or not owner:
+        raise PlanningError(
+            "no_goal_configuration",
+            "no feasible arm configuration reaches any goal "
+            "candidate (out of reach, or only through obstacles)",
+        )
+    return np.concatenate(sols), np.asarray(owner)
+
+
+def plan_path(
+    grid: OccupancyGrid,
+    arm: ArmDescription,
+    start: Array,
+    candidates: list[GoalCandidate],
+    settings: PlannerSettings | None = None,
+) -> Plan:
+    """Plan from actuation `start` (9,) to any of `candidates` in `grid`; raises
+    `PlanningError` with a reason code when no plan is found within the budget."""
+    s = settings or PlannerSettings()
+    t0 = time.perf_counter()
+    deadline = t0 + s.time_budget
+    start = validate_actuation(start)
+    if np.any(start < arm.actuation_lower - 1e-9) or np.any(start > arm.actuation_upper + 1e-9):
+        raise LimitError("start actuation is outside the arm's limits")
+    if not candidates:
+        raise LimitError("at least one goal candidate is needed")
+    check_workspace(grid, arm, candidates)
+    checker = make_checker(grid, arm, s, target_balls(candidates))
+    t_setup = time.perf_counter()
+    lower, upper = planning_bounds(arm, start, s)
+    w = metric_weights(arm, s)
+    rng = np.random.default_rng(s.seed)
+    start_check = checker.check(start)
+    if not start_check.feasible[0]:
+        raise PlanningError(
+            "start_infeasible",
+            f"the start configuration is in collision (rigid "
+            f"{start_check.rigid_hits[0]}, soft {start_check.soft_hits[0]} of tau {s.tau})",
+        )
+    goals, owner = goal_configurations(checker, arm, start, candidates, lower, upper, s, rng)
+    t_ik = time.perf_counter()
+    result = RRTStar(checker, s, lower, upper, w).search(start, goals, deadline)
+    t_search = time.perf_counter()
+    if result.path is None:
+        raise PlanningError(
+            "budget_exhausted",
+            f"no path found in {s.time_budget:.1f} s / "
+            f"{result.iterations} iterations ({result.nodes} nodes)",
+        )
+    raw_cost = path_cost(result.path, w)
+    short = shortcut(result.path, checker, w, s.edge_resolution, s.shortcut_rounds, rng)
+    t_short = time.perf_counter()
+    waypoints = densify(short, w, WAYPOINT_STEP)
+    check = checker.check(waypoints)
+    if not check.feasible.all():  # cannot happen for checked edges; never hand out a bad path
+        raise PlanningError("internal", "a densified waypoint failed the feasibility check")
+    return Plan(
+        waypoints=waypoints,
+        tip_poses=tip_pose(waypoints, arm),
+        rigid_hits=check.rigid_hits,
+        soft_hits=check.soft_hits,
+        cost=path_cost(short, w),
+        raw_cost=raw_cost,
+        goal_index=int(owner[result.goal_index]),
+        iterations=result.iterations,
+        timings={
+            "setup": t_setup - t0,
+            "ik": t_ik - t_setup,
+            "search": t_search - t_ik,
+            "shortcut": t_short - t_search,
+            "total": time.perf_counter() - t0,
+        },
+    )

@@ -1,0 +1,105 @@
+"""Planning problems and results: goal candidates, the planner's settings, plans, failures."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from hyreach.errors import HyReachError
+from hyreach.se3 import Array
+
+Method = Literal["ours", "no-shape", "rigid-only"]
+HOME = (2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0.0, 0.0, 0.0, 0.0)
+
+
+class PlanningError(HyReachError):
+    """No plan: `reason` is a short code the orchestrator can act on ("start_infeasible",
+    "no_goal_configuration", "budget_exhausted"); the message says it for a person."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+
+
+class GoalCandidate(BaseModel):
+    """Where the tip should end: `position` (3,) m in the world, approached along the unit
+    `approach` direction (the tip tangent at the goal), within the tolerances."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    position: tuple[float, float, float]
+    approach: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    position_tolerance: float = Field(0.01, gt=0, le=0.1, description="m")
+    target: tuple[float, float, float] | None = Field(
+        None, description="centre of the goal object, m (its voxels may be touched freely)"
+    )
+    target_radius: float = Field(0.0, ge=0, le=0.3, description="goal object radius, m")
+    angle_tolerance: float = Field(0.6, gt=0, le=np.pi, description="rad")
+
+    @field_validator("position", "approach", "target")
+    @classmethod
+    def _finite(cls, v: tuple[float, float, float] | None) -> tuple[float, float, float] | None:
+        if v is not None and not np.all(np.isfinite(v)):
+            raise ValueError("must be finite numbers")
+        return v
+
+    @field_validator("approach")
+    @classmethod
+    def _unit(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        n = float(np.linalg.norm(v))
+        if n < 1e-6:
+            raise ValueError("approach must be a non-zero direction")
+        return (v[0] / n, v[1] / n, v[2] / n)
+
+
+class PlannerSettings(BaseModel):
+    """RRT* settings. Distances are in the configuration metric: radians for joints, and
+    `pressure_weight` per kPa for the chamber pressures."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    method: Method = "ours"
+    tau: int = Field(5, ge=0, le=50, description="soft backbone samples allowed in contact")
+    soft_contact: Literal["points", "tube"] = Field(
+        "tube",
+        description="tube: samples within the segment's radius of an occupied voxel count "
+        "against tau and none may lie inside one; points: backbone points in occupied voxels "
+        "(the paper's Eq. 2)",
+    )
+    time_budget: float = Field(2.0, gt=0, le=120, description="s")
+    max_iterations: int = Field(20000, ge=1)
+    step: float = Field(0.25, gt=0, description="steering step, metric units")
+    edge_resolution: float = Field(0.02, gt=0, description="edge check spacing, metric units")
+    goal_bias: float = Field(0.1, ge=0, le=1)
+    rewire_factor: float = Field(1.5, gt=0)
+    refine_iterations: int = Field(40, ge=0, description="iterations after the first solution")
+    shortcut_rounds: int = Field(200, ge=0)
+    pressure_weight: float = Field(0.01, gt=0, description="metric units per kPa")
+    joint_margin: tuple[float, float, float, float, float, float] = (1.6,) * 6
+    ik_seeds: int = Field(24, ge=1)
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A feasible path: `waypoints` (K, 9) actuations (rad, kPa) from the start to a goal
+    configuration, their model tip poses `tip_poses` (K, 4, 4), rigid and soft contact counts per
+    waypoint, the path cost (metric units), which goal candidate it reaches, and timings (s)."""
+
+    waypoints: Array
+    tip_poses: Array
+    rigid_hits: NDArray[np.int32]
+    soft_hits: NDArray[np.int32]
+    cost: float
+    raw_cost: float
+    goal_index: int
+    iterations: int
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def n_waypoints(self) -> int:
+        return int(self.waypoints.shape[0])
