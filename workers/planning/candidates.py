@@ -40,7 +40,7 @@ def approach_candidates(
     dirs = dirs[dirs[:, 2] > -0.2]
     steps = np.linspace(radius + grid.voxel, radius + clear_length, 24)
     rays = target + dirs[:, None, :] * steps[None, :, None]
-    free = ~grid.blocked(rays, "occupied").any(axis=1)
+    free = np.asarray(~grid.blocked(rays, "occupied").any(axis=1), dtype=bool)
     to_arm = (np.zeros(3) if towards is None else np.asarray(towards, float)) - target
     to_arm /= np.linalg.norm(to_arm) or 1.0
     score = dirs @ to_arm
