@@ -50,3 +50,39 @@ def write_png(path: Path, rgb: np.ndarray) -> Path:
         raise OSError(f"could not write {path}")
     tmp.replace(path)
     return path
+
+
+def project_observer(
+    points: np.ndarray,
+    width: int = 640,
+    height: int = 480,
+    eye: tuple[float, float, float] = EYE,
+    target: tuple[float, float, float] = TARGET,
+    fov_deg: float = 50.0,
+) -> np.ndarray:
+    """Pixel coordinates (..., 2) of world points (..., 3) in `third_person_rgb`'s image."""
+    e, t = np.asarray(eye, float), np.asarray(target, float)
+    f = t - e
+    f /= np.linalg.norm(f)
+    right = np.cross(f, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, f)
+    d = np.asarray(points, float) - e
+    x, y, z = d @ right, d @ up, d @ f
+    fy = (height / 2) / np.tan(np.radians(fov_deg) / 2)
+    return np.stack([width / 2 + fy * x / z, height / 2 - fy * y / z], axis=-1)
+
+
+def draw_path(rgb: np.ndarray, backbones: np.ndarray, tips: np.ndarray) -> np.ndarray:
+    """Overlay backbone polylines (K, N, 3) of each waypoint, blue (start) to red (goal), and
+    the tip trajectory (K, 3) on a third-person image."""
+    img = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+    k = len(backbones)
+    for i, bb in enumerate(backbones):
+        a = i / max(k - 1, 1)
+        colour = (int(255 * (1 - a)), 60, int(255 * a))
+        px = project_observer(bb).astype(np.int32)
+        cv2.polylines(img, [px.reshape(-1, 1, 2)], False, colour, 1, cv2.LINE_AA)
+    tp = project_observer(tips).astype(np.int32)
+    cv2.polylines(img, [tp.reshape(-1, 1, 2)], False, (0, 220, 255), 2, cv2.LINE_AA)
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)

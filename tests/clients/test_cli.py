@@ -45,3 +45,18 @@ def test_console_script_is_installed():
     exe = sys.prefix + "/bin/hyreach"
     result = subprocess.run([exe, "sim", "--help"], capture_output=True, text=True, check=False)
     assert result.returncode == 0 and "snapshot" in result.stdout
+
+
+def test_plan_writes_json_and_a_picture(tmp_path, capsys):
+    rc = main(["plan", "--scene", "open", "--goal-object", "blue mug", "--out", str(tmp_path)])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["ok"]
+    img = cv2.imread(out["picture"])
+    assert img.shape == (480, 640, 3)
+    saved = json.loads(next(tmp_path.glob("*.json")).read_text())
+    assert len(saved["waypoints"][0]) == 9 and max(saved["rigid_hits"]) == 0
+
+
+def test_plan_names_an_unknown_goal(tmp_path, capsys):
+    assert main(["plan", "--scene", "open", "--goal-object", "unicorn", "--out", str(tmp_path)]) == 2
+    assert "unicorn" in capsys.readouterr().err

@@ -161,7 +161,6 @@ def plan_path(
     `PlanningError` with a reason code when no plan is found within the budget."""
     s = settings or PlannerSettings()
     t0 = time.perf_counter()
-    deadline = t0 + s.time_budget
     start = validate_actuation(start)
     if np.any(start < arm.actuation_lower - 1e-9) or np.any(start > arm.actuation_upper + 1e-9):
         raise LimitError("start actuation is outside the arm's limits")
@@ -170,6 +169,7 @@ def plan_path(
     check_workspace(grid, arm, candidates)
     checker = make_checker(grid, arm, s, target_balls(candidates))
     t_setup = time.perf_counter()
+    deadline = t_setup + s.time_budget  # the budget covers IK and search; setup is per grid
     lower, upper = planning_bounds(arm, start, s)
     w = metric_weights(arm, s)
     rng = np.random.default_rng(s.seed)

@@ -70,7 +70,7 @@ class PlannerSettings(BaseModel):
         "against tau and none may lie inside one; points: backbone points in occupied voxels "
         "(the paper's Eq. 2)",
     )
-    time_budget: float = Field(2.0, gt=0, le=120, description="s")
+    time_budget: float = Field(2.0, gt=0, le=120, description="IK + search, s")
     max_iterations: int = Field(20000, ge=1)
     step: float = Field(0.25, gt=0, description="steering step, metric units")
     edge_resolution: float = Field(0.02, gt=0, description="edge check spacing, metric units")
