@@ -1,0 +1,57 @@
+"""`hyreach worker planning` as a real process on a loopback zenoh hub."""
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+from workers.planning.messages import decode_reply, encode_request
+from workers.runtime import WorkerClient, open_session
+from workers.runtime.session import ZenohSettings, hub_settings
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_planning_worker_process_serves_and_stops(tmp_path):
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    hub = open_session(hub_settings(endpoint))
+    exe = sys.prefix + "/bin/hyreach"
+    proc = subprocess.Popen(
+        [exe, "worker", "planning", "--id", "cli1", "--connect", endpoint],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    client_session = open_session(ZenohSettings(connect=(endpoint,)))
+    try:
+        line = json.loads(proc.stdout.readline())
+        assert line["token"] == "hyreach/workers/planning/cli1"
+        client = WorkerClient(client_session, "planning")
+        t0 = time.time()
+        while client.live() != ["cli1"] and time.time() - t0 < 10:
+            time.sleep(0.1)
+        assert client.live() == ["cli1"]
+        from hyreach.occupancy import FREE, OccupancyGrid
+        from workers.planning.problem import HOME, GoalCandidate
+
+        grid = OccupancyGrid.empty([-0.45, -0.65, -0.04], [1.2, 0.65, 1.0], 0.02, fill=FREE)
+        grid.states[:, :, :2] = 2  # the table
+        cand = [GoalCandidate(position=(0.7, 0.1, 0.25), approach=(1, 0, 0))]
+        plan = decode_reply(client.call("plan", encode_request(grid, HOME, cand), timeout=60))
+        assert plan.n_waypoints >= 2
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=10) == 0
+        t0 = time.time()
+        while client.live() and time.time() - t0 < 5:
+            time.sleep(0.1)
+        assert client.live() == []  # its liveliness token went with it
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        client_session.close()
+        hub.close()
