@@ -77,7 +77,7 @@ class PlannerSettings(BaseModel):
     goal_bias: float = Field(0.1, ge=0, le=1)
     rewire_factor: float = Field(1.5, gt=0)
     refine_iterations: int = Field(40, ge=0, description="iterations after the first solution")
-    shortcut_rounds: int = Field(200, ge=0)
+    shortcut_rounds: int = Field(60, ge=0)
     pressure_weight: float = Field(0.01, gt=0, description="metric units per kPa")
     joint_margin: tuple[float, float, float, float, float, float] = (1.6,) * 6
     ik_seeds: int = Field(24, ge=1)

@@ -36,13 +36,11 @@ def shortcut(
     out = [p[0]]
     i = 0
     while i < len(p) - 1:
-        far = np.asarray([np.asarray(p[k]) for k in range(len(p) - 1, i + 1, -1)])
-        if len(far):
-            ok = edges_feasible(checker, np.repeat(p[i][None], len(far), 0), far, w, resolution)
-            hit = np.flatnonzero(ok)
-            nxt = (len(p) - 1 - int(hit[0])) if len(hit) else i + 1
-        else:
-            nxt = i + 1
+        nxt = i + 1
+        for k in range(len(p) - 1, i + 1, -1):  # farthest first, stop at the first that is free
+            if edges_feasible(checker, p[i], p[k], w, resolution)[0]:
+                nxt = k
+                break
         out.append(p[nxt])
         i = nxt
     return np.asarray(out)

@@ -67,10 +67,13 @@ class Tree:
         dist = metric_distance(self.nodes[near], q_new, self.w)
         via = self.cost[near] + dist
         order = np.argsort(via)
-        ok = edges(self.nodes[near[order]], np.repeat(q_new[None], len(near), 0))
-        if not ok.any():
+        k = -1
+        for j in order:  # cheapest first; usually the first edge is free, so check lazily
+            if edges(self.nodes[near[j]][None], q_new[None])[0]:
+                k = int(j)
+                break
+        if k < 0:
             return -1
-        k = int(order[np.flatnonzero(ok)[0]])
         p = int(near[k])
         i = self._append(q_new, p, float(via[k]), int(self.root_of[p]))
         others = near[near != p]
