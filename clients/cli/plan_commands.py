@@ -103,7 +103,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--scene", required=True, help="built-in scene name or scene file")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--goal-object", required=True, help='goal object name, e.g. "red apple"')
-    p.add_argument("--tau", type=int, default=5, help="soft samples allowed in contact (0..25)")
+    p.add_argument("--tau", type=int, default=6, help="soft samples allowed in contact (0..25)")
     p.add_argument("--method", choices=("ours", "no-shape", "rigid-only"), default="ours")
     p.add_argument("--time-budget", type=float, default=3.0, help="s")
     p.add_argument("--out", default="out/plans")

@@ -58,5 +58,7 @@ def test_plan_writes_json_and_a_picture(tmp_path, capsys):
 
 
 def test_plan_names_an_unknown_goal(tmp_path, capsys):
-    assert main(["plan", "--scene", "open", "--goal-object", "unicorn", "--out", str(tmp_path)]) == 2
+    assert (
+        main(["plan", "--scene", "open", "--goal-object", "unicorn", "--out", str(tmp_path)]) == 2
+    )
     assert "unicorn" in capsys.readouterr().err

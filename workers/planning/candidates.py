@@ -25,7 +25,7 @@ def approach_candidates(
     target: Array,
     radius: float,
     towards: Array | None = None,
-    count: int = 4,
+    count: int = 8,
     n_dirs: int = 64,
     clear_length: float = 0.2,
     standoff: float = 0.005,

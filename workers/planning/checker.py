@@ -165,11 +165,21 @@ class FeasibilityChecker:
         if rigid_only:  # a rigid link of the segment's length: strict, capsule margin
             soft_need = arm.soft.radius + soft_spacing / 2 + half_diag
         elif mode == "points":
-            soft_need = 1e-6  # clearance is exactly 0 only inside blocked voxels
-        else:  # the typical centre-to-surface distance is the field + (sqrt(3) - 1) / 2 voxel
+            soft_need = 0.0  # set below: voxel membership
+        else:  # within the segment's radius, as the field measures it (the field runs about
+            # (sqrt(3) - 1) / 2 voxel below the distance to the nearest surface)
             soft_need = arm.soft.radius - v * (np.sqrt(3) - 1) / 2
         self._soft_need = (soft_need + motion_margin) * 1000.0  # mm
-        self._pen_need = 1.0 + motion_margin * 1000.0  # mm: inside a blocked voxel, with margin
+        # The field F is read by trilinear interpolation. For the rigid links F - half a voxel
+        # diagonal lower-bounds the true distance (that half diagonal is in their needs); for the
+        # soft segment F itself is the measure: a sample touches when F < radius and penetrates
+        # when F < 1 mm (every point inside a blocked voxel has F <= 0). With a motion margin m,
+        # a sample passing at F >= need + m keeps F >= need within (m - 1 mm) 2 / sqrt(3) of it
+        # (F is at most sqrt(3) times as steep as the distance; 1 mm for quantisation), which is
+        # what edge densification guarantees, so edges hold between their samples.
+        self._pen_need = motion_margin * 1000.0 + 1.0  # mm
+        if mode == "points":
+            self._soft_need = 1e-3  # membership: the field is exactly 0 only in blocked voxels
         # workspace displacement bound (m) per unit of each actuation: a joint moves no point
         # farther than its distance to the tip; a kPa bends the tip by at most L^2 dkappa/dm / p_max
         dh = arm.dh

@@ -25,11 +25,12 @@ def edges_feasible(
     ends = np.atleast_2d(ends)
     d = metric_distance(starts, ends, w)
     n = np.maximum(2, np.ceil(d / resolution).astype(int) + 1)
-    if checker.motion_margin > 0:
-        # no point of the arm moves more than twice the checker's margin between two samples,
-        # so what passes at the samples (with the margin) holds all along the edge
+    if checker.motion_margin > 0.001:
+        # between two samples no point of the arm moves more than 2 (m - 1 mm) / sqrt(3), so
+        # what passes at the samples with the margin m holds all along the edge
         bound = np.abs(ends - starts) @ checker.displacement_per_unit
-        n = np.maximum(n, np.ceil(bound / (2 * checker.motion_margin)).astype(int) + 1)
+        step = 2 * (checker.motion_margin - 0.001) / np.sqrt(3)
+        n = np.maximum(n, np.ceil(bound / step).astype(int) + 1)
     offsets = np.concatenate([[0], np.cumsum(n)])
     t = np.concatenate([np.linspace(0.0, 1.0, k) for k in n])
     which = np.repeat(np.arange(len(n)), n)

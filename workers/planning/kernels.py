@@ -26,6 +26,36 @@ def _lookup(field, origin, inv_voxel, x, y, z, outside):
 
 
 @njit(cache=True, fastmath=False)
+def _cell(field, i, j, k, outside):
+    if i < 0 or j < 0 or k < 0 or i >= field.shape[0] or j >= field.shape[1] or k >= field.shape[2]:
+        return outside
+    return float(field[i, j, k])
+
+
+@njit(cache=True, fastmath=False)
+def _interp(field, origin, inv_voxel, x, y, z, outside):
+    """Trilinear interpolation of the voxel-centre field at (x, y, z): continuous, and at most
+    sqrt(3) times as steep as the field, so a margin covers the motion between samples."""
+    u = (x - origin[0]) * inv_voxel - 0.5
+    v = (y - origin[1]) * inv_voxel - 0.5
+    w = (z - origin[2]) * inv_voxel - 0.5
+    i, j, k = math.floor(u), math.floor(v), math.floor(w)
+    fu, fv, fw = u - i, v - j, w - k
+    c00 = _cell(field, i, j, k, outside) * (1 - fu) + _cell(field, i + 1, j, k, outside) * fu
+    c10 = (
+        _cell(field, i, j + 1, k, outside) * (1 - fu) + _cell(field, i + 1, j + 1, k, outside) * fu
+    )
+    c01 = (
+        _cell(field, i, j, k + 1, outside) * (1 - fu) + _cell(field, i + 1, j, k + 1, outside) * fu
+    )
+    c11 = (
+        _cell(field, i, j + 1, k + 1, outside) * (1 - fu)
+        + _cell(field, i + 1, j + 1, k + 1, outside) * fu
+    )
+    return (c00 * (1 - fv) + c10 * fv) * (1 - fw) + (c01 * (1 - fv) + c11 * fv) * fw
+
+
+@njit(cache=True, fastmath=False)
 def check_batch(
     u,
     dh,
@@ -125,7 +155,7 @@ def check_batch(
                 y = pts[s, 1] + f * (pts[s + 1, 1] - pts[s, 1])
                 z = pts[s, 2] + f * (pts[s + 1, 2] - pts[s, 2])
                 if (
-                    _lookup(clearance, origin, inv_voxel, x, y, z, outside_clearance)
+                    _interp(clearance, origin, inv_voxel, x, y, z, outside_clearance)
                     < rigid_need[i]
                 ):
                     hits += 1
@@ -144,10 +174,17 @@ def check_batch(
             x = bx + r00 * lx + r01 * ly + r02 * lz
             y = by + r10 * lx + r11 * ly + r12 * lz
             z = bz + r20 * lx + r21 * ly + r22 * lz
-            c = _lookup(soft_clearance, origin, inv_voxel, x, y, z, outside_clearance)
+            if mode == MODE_POINTS:  # the paper's count: membership of the point's voxel
+                if (
+                    _lookup(soft_clearance, origin, inv_voxel, x, y, z, outside_clearance)
+                    < soft_need
+                ):
+                    hits += 1
+                continue
+            c = _interp(soft_clearance, origin, inv_voxel, x, y, z, outside_clearance)
             if c < soft_need:
                 hits += 1
-            if c < pen_need:  # the backbone itself inside a blocked voxel (with margin)
+            if c < pen_need:  # the backbone itself at (or, with margin, near) a blocked voxel
                 pen += 1
         soft_hits[b] = hits
         soft_pen[b] = pen

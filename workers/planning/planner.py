@@ -23,7 +23,7 @@ from workers.planning.shortcut import densify, shortcut
 WAYPOINT_STEP = 0.15  # metric units between executed waypoints
 MAX_GOAL_CONFIGS = 6  # per candidate
 IK_ROUNDS = 4
-MOTION_MARGIN = 0.003  # m: clearance added to every check so edges are safe between samples
+MOTION_MARGIN = 0.004  # m: clearance added to every check so edges are safe between samples
 
 
 def target_balls(candidates: list[GoalCandidate]) -> list[tuple[Array, float]]:

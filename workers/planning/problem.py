@@ -63,7 +63,7 @@ class PlannerSettings(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     method: Method = "ours"
-    tau: int = Field(5, ge=0, le=50, description="soft backbone samples allowed in contact")
+    tau: int = Field(6, ge=0, le=50, description="soft backbone samples allowed in contact")
     soft_contact: Literal["points", "tube"] = Field(
         "tube",
         description="tube: samples within the segment's radius of an occupied voxel count "

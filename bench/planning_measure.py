@@ -1,0 +1,160 @@
+"""Measurements behind the planning benchmark: collision-checking throughput, and one planning
+problem solved by our planner (`plan_path`) and by OMPL's RRTstar and RRTConnect on the very
+same checker, goal configurations, bounds, metric and budget."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bench.planning_ompl import OmplPlanner, path_passes, plan_ompl
+from bench.planning_problems import Problem, home, prepare, random_configurations
+from hyreach.arm_description import ArmDescription
+from hyreach.occupancy import OccupancyGrid
+from workers.planning.checker import CheckMode, FeasibilityChecker
+from workers.planning.edges import path_cost
+from workers.planning.planner import plan_path
+from workers.planning.problem import PlanningError
+from workers.planning.shortcut import shortcut
+
+OMPL_PLANNERS: tuple[OmplPlanner, ...] = ("RRTstar", "RRTConnect")
+
+
+@dataclass(frozen=True)
+class Throughput:
+    """Configurations checked per second, by wall clock and by this thread's CPU time."""
+
+    mode: str
+    batch: int
+    wall_rate: float
+    cpu_rate: float
+    feasible_fraction: float
+
+
+def throughput(
+    grid: OccupancyGrid,
+    arm: ArmDescription,
+    mode: CheckMode,
+    batch: int,
+    n_configs: int,
+    repeats: int = 5,
+    seed: int = 0,
+) -> Throughput:
+    """Check `n_configs` random configurations around HOME in calls of `batch` configurations
+    (`batch` = 1: one `feasible` call per configuration); median rates over `repeats` runs."""
+    checker = FeasibilityChecker(grid, arm, mode=mode)
+    u = random_configurations(n_configs, seed)
+    checker.feasible(u[:2])  # compiled already (numba cache); warm the caches
+    walls, cpus, ok = [], [], 0.0
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.thread_time()
+        if batch == 1:
+            hits = sum(bool(checker.feasible(u[i])[0]) for i in range(n_configs))
+        else:
+            hits = sum(
+                int(checker.feasible(u[i : i + batch]).sum()) for i in range(0, n_configs, batch)
+            )
+        cpus.append(time.thread_time() - c0)
+        walls.append(time.perf_counter() - w0)
+        ok = hits / n_configs
+    return Throughput(
+        mode, batch, n_configs / float(np.median(walls)), n_configs / float(np.median(cpus)), ok
+    )
+
+
+@dataclass
+class PlannerRun:
+    """One planner on one problem: solved, planning time (s; ours: the RRT* search, as the
+    OMPL solve), raw path cost, cost after our shortcutting (metric units), whether every edge
+    passes `edges_feasible` at our resolution, edge-check calls and seconds (OMPL only)."""
+
+    solved: bool
+    seconds: float = np.nan
+    raw_cost: float = np.nan
+    cost: float = np.nan
+    passes: bool = False
+    edge_calls: int = 0
+    edge_seconds: float = 0.0
+    first_solution: float = np.nan
+
+
+@dataclass
+class ProblemRecord:
+    """Everything measured on one problem. `reason` is plan_path's failure code, if any;
+    `plan_time` (s) is ours excluding setup (IK + search + shortcut), `setup` the distance
+    fields. `runs` maps "ours", "RRTstar", "RRTConnect" to their runs (empty when the problem
+    has no feasible goal configuration)."""
+
+    scene: str
+    seed: int
+    goal: str
+    n_goals: int = 0
+    reason: str = ""
+    plan_time: float = np.nan
+    setup: float = np.nan
+    timings: dict[str, float] = field(default_factory=dict)
+    runs: dict[str, PlannerRun] = field(default_factory=dict)
+
+    @property
+    def has_goal(self) -> bool:
+        return self.n_goals > 0
+
+    @property
+    def path_exists(self) -> bool:
+        """A path is known to exist: some planner found one."""
+        return any(r.solved for r in self.runs.values())
+
+
+def solve_problem(
+    problem: Problem, arm: ArmDescription, planners: tuple[OmplPlanner, ...] = OMPL_PLANNERS
+) -> ProblemRecord:
+    """Ours through `plan_path`, then each OMPL planner on the same prepared problem with the
+    same budget (the whole `time_budget` for its solve alone, which is at least what our search
+    had left after setup and IK); every path is shortcut with our `shortcut` for the cost after
+    shortcutting, and re-checked with `edges_feasible`."""
+    rec = ProblemRecord(problem.scene, problem.seed, problem.goal)
+    s = problem.settings
+    try:
+        prep = prepare(problem, arm)
+    except PlanningError as e:
+        rec.reason = e.reason
+        return rec
+    rec.n_goals = len(prep.goals)
+    try:
+        plan = plan_path(problem.grid, arm, home(), problem.candidates, s)
+    except PlanningError as e:
+        rec.reason = e.reason
+        rec.runs["ours"] = PlannerRun(False)
+    else:
+        t = plan.timings
+        rec.plan_time, rec.setup, rec.timings = t["total"] - t["setup"], t["setup"], dict(t)
+        end_is_goal = np.abs(prep.goals - plan.waypoints[-1]).max(axis=1).min() < 1e-9
+        if not end_is_goal:
+            raise RuntimeError(f"{problem}: plan_path reached a goal the rebuilt problem lacks")
+        rec.runs["ours"] = PlannerRun(
+            True,
+            seconds=t["search"],
+            raw_cost=plan.raw_cost,
+            cost=plan.cost,
+            passes=path_passes(prep, plan.waypoints),
+        )
+    for name in planners:
+        r = plan_ompl(prep, home(), name, s.time_budget, s.refine_iterations)
+        run = PlannerRun(
+            r.solved,
+            seconds=r.seconds,
+            edge_calls=r.edge_calls,
+            edge_seconds=r.edge_seconds,
+            first_solution=r.first_solution,
+        )
+        if r.path is not None:
+            rng = np.random.default_rng(s.seed)
+            short = shortcut(
+                r.path, prep.checker, prep.w, s.edge_resolution, s.shortcut_rounds, rng
+            )
+            run.raw_cost, run.cost = r.cost, path_cost(short, prep.w)
+            run.passes = path_passes(prep, r.path)
+        rec.runs[name] = run
+    return rec
