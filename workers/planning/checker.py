@@ -53,15 +53,19 @@ def _clearance_mm(grid: OccupancyGrid, unknown: UnknownPolicy) -> NDArray[np.uin
     return np.ascontiguousarray(np.clip(mm, 0, 255), dtype=np.uint8)
 
 
+CARVE_REACH = 0.08  # m: beyond every soft need (radius + margins), well below the 255 mm cap
+
+
 def _carved_clearance_mm(
     grid: OccupancyGrid,
     unknown: UnknownPolicy,
     balls: list[tuple[Array, float]],
     base_mm: NDArray[np.uint8],
 ) -> NDArray[np.uint8]:
-    """`base_mm` with the clearance recomputed as if every ball's voxels were free. Only a block
-    around each ball is recomputed: clearances are capped at 255 mm, so the distance transform
-    of a block with a 26 cm margin is exact where it is pasted back."""
+    """`base_mm` with the clearance recomputed as if every ball's voxels were free, within
+    `CARVE_REACH` of each ball: the soft segment's checks only ask whether a clearance is below
+    a few centimetres, so farther out the (smaller, hence conservative) base values are kept.
+    Each block's distance transform has that much margin again, so it is exact where pasted."""
     carved = grid.states.copy()
     for centre, radius in balls:
         c = np.asarray(centre, float)
@@ -72,7 +76,7 @@ def _carved_clearance_mm(
         carved[sel[:, 0], sel[:, 1], sel[:, 2]] = FREE
     out = base_mm.copy()
     shape = np.asarray(grid.shape)
-    margin = 0.26
+    margin = CARVE_REACH
     for centre, radius in balls:
         c = np.asarray(centre, float)
         in_lo, in_hi = _ball_block(grid, c, radius + grid.voxel, margin)

@@ -17,7 +17,7 @@ def solve_ik(
     seeds: Array,
     lower: Array,
     upper: Array,
-    iterations: int = 150,
+    iterations: int = 100,
     damping: float = 1e-3,
     w_dir: float = 0.05,
 ) -> tuple[Array, Array, Array]:

@@ -23,6 +23,7 @@ from workers.planning.shortcut import densify, shortcut
 WAYPOINT_STEP = 0.15  # metric units between executed waypoints
 MAX_GOAL_CONFIGS = 6  # per candidate
 IK_ROUNDS = 4
+GOAL_CANDIDATES_USED = 3
 MOTION_MARGIN = 0.004  # m: clearance added to every check so edges are safe between samples
 
 
@@ -126,6 +127,8 @@ def goal_configurations(
     perturbations of it, then uniform draws) until it has a feasible solution."""
     sols, owner = [], []
     for ci, cand in enumerate(candidates):
+        if len(set(owner)) >= GOAL_CANDIDATES_USED:
+            break  # the candidates come best first; a few with solutions are plenty
         for rnd in range(IK_ROUNDS):
             seeds = lower + rng.random((settings.ik_seeds, 9)) * (upper - lower)
             if rnd == 0:

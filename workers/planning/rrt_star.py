@@ -67,9 +67,11 @@ class RRTStar:
             i, q = self._steer(tree, target)
             if q is None:
                 return -1
-            j = tree.extend(q, i, tree.radius(self.s.step, self.s.rewire_factor), self._edges)
-            if j < 0:
+            # greedy connection: plain RRT steps (the nearest node is the parent, no rewiring);
+            # the nodes join the tree and later RRT* insertions rewire through them
+            if not self._edges(tree.nodes[i][None], q[None])[0]:
                 return -1
+            j = tree.add_child(q, i)
             if float(metric_distance(tree.nodes[j], target, self.w)) < 1e-9:
                 return j
         return -1

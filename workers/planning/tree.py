@@ -49,6 +49,11 @@ class Tree:
         self.n += 1
         return i
 
+    def add_child(self, q: Array, parent: int) -> int:
+        """Insert q under `parent` (edge already checked), without choosing or rewiring."""
+        c = float(self.cost[parent] + metric_distance(self.nodes[parent], q, self.w))
+        return self._append(q, parent, c, int(self.root_of[parent]))
+
     def nearest(self, q: Array) -> int:
         return self.kd.nearest(q * self.w)
 
