@@ -17,6 +17,7 @@ from bench.planning_ompl import callback_overhead
 from bench.planning_problems import SCENES, prepare, problems
 from bench.report import machine_line, pct, write_section
 from hyreach import DEFAULT_ARM
+from workers.planning.planner import MOTION_MARGIN
 from sim_backend.ground_truth_grid import ground_truth_grid
 from sim_backend.scenes import instantiate, load_scene
 from workers.planning.checker import FeasibilityChecker
@@ -61,8 +62,9 @@ def throughput_section(quick: bool) -> list[str]:
         f"Configurations around HOME (joints +-0.8 rad, pressures 0..100 kPa). Per configuration "
         f"the checker runs the rigid FK (6 DH frames + mount) and the CC shape from the pressures, "
         f"then looks up {n_rigid} rigid capsule samples (spheres every <= 2 cm along links 1-6 and "
-        f"the mount, each against its capsule radius + half-spacing + half a voxel diagonal; no "
-        f"motion margin here, the planner's 3 mm costs nothing) and the {n_soft} soft backbone "
+        f"the mount, each against its capsule radius + half-spacing + half a voxel diagonal, read "
+        f"by trilinear interpolation; no motion margin here: the planner's "
+        f"{MOTION_MARGIN * 1000:.0f} mm costs nothing per lookup) and the {n_soft} soft backbone "
         f"samples on the CC arc: "
         f"{n_rigid + n_soft} distance-field lookups. 'tube': a soft sample touches within the "
         f"segment's radius and may never lie inside a voxel; 'points' (the paper's Eq. 2): a soft "
@@ -164,8 +166,8 @@ def ompl_section(records: dict[str, list[ProblemRecord]], overhead: dict[str, fl
         "### Side by side with OMPL 2.0 (same problems, same run)",
         "",
         "Same start, the same goal configurations (`goal_configurations` as `plan_path` draws "
-        "them), the same `FeasibilityChecker` (`make_checker`, goal objects carved, 3 mm motion "
-        "margin), the same bounds (`planning_bounds`) and metric (coordinates scaled by "
+        "them), the same `FeasibilityChecker` (`make_checker`, goal objects carved, "
+        f"{MOTION_MARGIN * 1000:.0f} mm motion margin), the same bounds (`planning_bounds`) and metric (coordinates scaled by "
         "`metric_weights`, so OMPL's Euclidean distance and path length are ours). Edges: a "
         "Python `ompl.base.MotionValidator` calling `edges_feasible` at our resolution, so edge "
         "checking is identical (one edge per call; ours batches a node's neighbour edges). "
