@@ -17,10 +17,10 @@ from bench.planning_ompl import callback_overhead
 from bench.planning_problems import SCENES, prepare, problems
 from bench.report import machine_line, pct, write_section
 from hyreach import DEFAULT_ARM
-from workers.planning.planner import MOTION_MARGIN
 from sim_backend.ground_truth_grid import ground_truth_grid
 from sim_backend.scenes import instantiate, load_scene
 from workers.planning.checker import FeasibilityChecker
+from workers.planning.planner import MOTION_MARGIN
 from workers.planning.problem import PlannerSettings
 
 COMMAND = "python -m bench.planning_bench"
