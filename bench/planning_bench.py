@@ -167,7 +167,8 @@ def ompl_section(records: dict[str, list[ProblemRecord]], overhead: dict[str, fl
         "",
         "Same start, the same goal configurations (`goal_configurations` as `plan_path` draws "
         "them), the same `FeasibilityChecker` (`make_checker`, goal objects carved, "
-        f"{MOTION_MARGIN * 1000:.0f} mm motion margin), the same bounds (`planning_bounds`) and metric (coordinates scaled by "
+        f"{MOTION_MARGIN * 1000:.0f} mm motion margin), the same bounds (`planning_bounds`) "
+        "and metric (coordinates scaled by "
         "`metric_weights`, so OMPL's Euclidean distance and path length are ours). Edges: a "
         "Python `ompl.base.MotionValidator` calling `edges_feasible` at our resolution, so edge "
         "checking is identical (one edge per call; ours batches a node's neighbour edges). "
