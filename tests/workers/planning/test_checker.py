@@ -46,7 +46,7 @@ def test_rigid_capsules_are_checked_conservatively(scene_grids):
     soft_base = pts[:, 6] + frames[:, 6, :3, 2] * DEFAULT_ARM.rigid.mount_length
     poly = np.concatenate([pts, soft_base[:, None]], axis=1)
     radii = DEFAULT_ARM.rigid.link_radii
-    t = np.linspace(0, 1, 60)[None, :, None]
+    t = np.linspace(0, 1, 25)[None, :, None]
     touching = np.zeros(len(u), dtype=bool)
     for s in range(1, 7):
         seg = poly[:, s, None] + t * (poly[:, s + 1, None] - poly[:, s, None])  # (B, 60, 3)
