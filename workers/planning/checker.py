@@ -53,6 +53,7 @@ def _clearance_mm(grid: OccupancyGrid, unknown: UnknownPolicy) -> NDArray[np.uin
     return np.ascontiguousarray(np.clip(mm, 0, 255), dtype=np.uint8)
 
 
+GROUP_SPAN = 0.12  # m: rigid samples are checked in chunks of this length, middle first
 CARVE_REACH = 0.08  # m: beyond every soft need (radius + margins), well below the 255 mm cap
 
 
@@ -160,10 +161,39 @@ class FeasibilityChecker:
                 need.append(arm.rigid.link_radii[s] + spacing / 2 + half_diag)
         self._rigid_seg = np.asarray(seg, dtype=np.int64)
         self._rigid_frac = np.asarray(frac, dtype=np.float64)
+        # chunks of at most GROUP_SPAN metres of a link, checked first at their middle
+        starts, g_seg, g_frac, g_half = [0], [], [], []
+        i = 0
+        while i < len(seg):
+            s = seg[i]
+            j = i
+            while (
+                j + 1 < len(seg)
+                and seg[j + 1] == s
+                and (frac[j + 1] - frac[i]) * lengths[s] <= GROUP_SPAN
+            ):
+                j += 1
+            g_seg.append(s)
+            g_frac.append((frac[i] + frac[j]) / 2)
+            g_half.append((frac[j] - frac[i]) / 2 * lengths[s])
+            starts.append(j + 1)
+            i = j + 1
+        self._group_start = np.asarray(starts, dtype=np.int64)
+        self._group_seg = np.asarray(g_seg, dtype=np.int64)
+        self._group_frac = np.asarray(g_frac, dtype=np.float64)
+        self._group_half = np.asarray(g_half, dtype=np.float64)
         if not 0.0 <= motion_margin <= 0.05:
             raise LimitError(f"motion_margin must be in 0..0.05 m, got {motion_margin}")
         self.motion_margin = float(motion_margin)
         self._rigid_need = (np.asarray(need, dtype=np.float64) + motion_margin) * 1000.0  # mm
+        self._group_need = np.array(
+            [
+                self._rigid_need[a:b].max() + np.sqrt(3) * h * 1000.0 + 1e-6
+                for a, b, h in zip(
+                    self._group_start[:-1], self._group_start[1:], self._group_half, strict=True
+                )
+            ]
+        )
         self._soft_s = np.linspace(0.0, arm.soft.length, n_soft + 1)[1:].astype(np.float64)
         soft_spacing = arm.soft.length / n_soft
         if rigid_only:  # a rigid link of the segment's length: strict, capsule margin
@@ -221,6 +251,10 @@ class FeasibilityChecker:
             self._rigid_seg,
             self._rigid_frac,
             self._rigid_need,
+            self._group_start,
+            self._group_seg,
+            self._group_frac,
+            self._group_need,
             self._soft_s,
             self._soft_need,
             self._pen_need,

@@ -63,6 +63,10 @@ def check_batch(
     rigid_seg,
     rigid_frac,
     rigid_need,
+    group_start,
+    group_seg,
+    group_frac,
+    group_need,
     soft_s,
     soft_need,
     pen_need,
@@ -89,7 +93,6 @@ def check_batch(
     paper's points-in-occupied-voxels count). soft_pen[b] counts soft backbone samples inside
     blocked voxels (penetration), in every mode. Clearances are whole millimetres (uint8)."""
     inv_voxel = 1.0 / voxel
-    n_rigid = rigid_seg.shape[0]
     n_soft = soft_s.shape[0]
     pts = np.empty((9, 3))  # polyline: base, 6 DH origins, soft base (+1 spare)
     for b in range(u.shape[0]):
@@ -148,17 +151,30 @@ def check_batch(
             cphi, sphi = 1.0, 0.0
         hits = 0
         if mode != MODE_TIP:
-            for i in range(n_rigid):
-                s = rigid_seg[i]
-                f = rigid_frac[i]
+            for g in range(group_seg.shape[0]):
+                # a chunk of a link whose middle is far enough from everything cannot have a
+                # sample below its need (the field's slope is at most sqrt(3)): skip its samples
+                s = group_seg[g]
+                f = group_frac[g]
                 x = pts[s, 0] + f * (pts[s + 1, 0] - pts[s, 0])
                 y = pts[s, 1] + f * (pts[s + 1, 1] - pts[s, 1])
                 z = pts[s, 2] + f * (pts[s + 1, 2] - pts[s, 2])
                 if (
                     _interp(clearance, origin, inv_voxel, x, y, z, outside_clearance)
-                    < rigid_need[i]
+                    >= group_need[g]
                 ):
-                    hits += 1
+                    continue
+                for i in range(group_start[g], group_start[g + 1]):
+                    s = rigid_seg[i]
+                    f = rigid_frac[i]
+                    x = pts[s, 0] + f * (pts[s + 1, 0] - pts[s, 0])
+                    y = pts[s, 1] + f * (pts[s + 1, 1] - pts[s, 1])
+                    z = pts[s, 2] + f * (pts[s + 1, 2] - pts[s, 2])
+                    if (
+                        _interp(clearance, origin, inv_voxel, x, y, z, outside_clearance)
+                        < rigid_need[i]
+                    ):
+                        hits += 1
         rigid_hits[b] = hits
         hits = 0
         pen = 0

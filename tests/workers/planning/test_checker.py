@@ -109,3 +109,16 @@ def test_bad_inputs_are_refused(scene_grids):
         checker.check(np.zeros((2, 8)))
     with pytest.raises(LimitError, match="finite"):
         checker.check(np.full(9, np.nan))
+
+
+def test_chunk_skipping_changes_no_count(scene_grids):
+    _, grid = scene_grids["clutter"]
+    rng = np.random.default_rng(5)
+    u = np.asarray(HOME) + np.c_[rng.uniform(-1.2, 1.2, (5000, 6)), np.zeros((5000, 3))]
+    u[:, 6:] = rng.uniform(0, 100, (5000, 3))
+    checker = FeasibilityChecker(grid, DEFAULT_ARM, motion_margin=0.004)
+    fast = checker.counts(u)[0].copy()
+    checker._group_need[:] = np.inf  # never skip a chunk
+    slow = checker.counts(u)[0]
+    np.testing.assert_array_equal(fast, slow)
+    assert 0 < (fast > 0).mean() < 1
