@@ -39,7 +39,7 @@ def plan_on_scene(
     if not cands:
         raise LimitError(f"{goal!r} has no approach direction through free space")
     start = np.asarray(inst.scene.home, dtype=float)
-    settings = PlannerSettings(method=method, tau=tau, time_budget=budget, seed=seed)  # type: ignore[arg-type]
+    settings = PlannerSettings(method=method, tau=tau, time_budget=budget, seed=seed)
     label = f"{Path(scene).stem}_seed{seed}_{goal.replace(' ', '_')}_{method}"
     out.mkdir(parents=True, exist_ok=True)
     try:

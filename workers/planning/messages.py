@@ -50,9 +50,9 @@ def encode_request(
 ) -> bytes:
     body = PlanRequest(
         start=tuple(float(x) for x in start),
-        candidates=candidates,  # type: ignore[arg-type]
+        candidates=candidates,
         settings=settings or PlannerSettings(),
-        grid_origin=tuple(grid.origin),  # type: ignore[arg-type]
+        grid_origin=tuple(grid.origin),
         grid_voxel=grid.voxel,
     )
     return pack(PLAN_REQUEST, body, {"grid_states": grid.states})
@@ -81,7 +81,7 @@ def encode_reply(plan: Plan | None, error: PlanningError | None = None) -> bytes
         iterations=plan.iterations,
         timings=plan.timings,
     )
-    arrays = {
+    arrays: dict[str, np.ndarray] = {
         "waypoints": plan.waypoints,
         "tip_poses": plan.tip_poses,
         "rigid_hits": plan.rigid_hits,

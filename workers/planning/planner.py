@@ -125,7 +125,8 @@ def goal_configurations(
     """Feasible IK solutions (G, 9) for the candidates and the candidate index of each (G,).
     Each candidate gets up to `IK_ROUNDS` rounds of `ik_seeds` seeds (the start, small
     perturbations of it, then uniform draws) until it has a feasible solution."""
-    sols, owner = [], []
+    sols: list[Array] = []
+    owner: list[int] = []
     for ci, cand in enumerate(candidates):
         if len(set(owner)) >= GOAL_CANDIDATES_USED:
             break  # the candidates come best first; a few with solutions are plenty
