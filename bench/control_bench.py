@@ -149,8 +149,9 @@ def run(args: argparse.Namespace) -> str:
         "",
         machine_line(),
         "",
-        f"Command: `{COMMAND}`{' --quick' if args.quick else ''} --trials {args.trials} "
-        f"--ablation-trials {args.ablation_trials}. Open scene, PyBullet hybrid arm. Goals: "
+        f"Command: `{COMMAND}{' --quick' * args.quick}{' --img2act' * args.img2act}"
+        f" --trials {args.trials} --ablation-trials {args.ablation_trials}`. Open scene, "
+        "PyBullet hybrid arm. Goals: "
         f"{len(goals)} dataset rows held out from training (test split), replayed on the arm to "
         "get their true tip pose; every trial starts at the home posture. The controller sees "
         "only the noisy tip pose sensor (1 mm, 0.5 deg); truth defines goals and scores.",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from clients.cli import plan_commands, sim_commands, worker_commands
+from clients.cli import control_commands, plan_commands, sim_commands, worker_commands
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -14,6 +14,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     sim_commands.add_parsers(sub)
+    control_commands.add_parsers(sub)
     plan_commands.add_parsers(sub)
     worker_commands.add_parsers(sub)
     return parser

@@ -1,0 +1,48 @@
+"""The committed checkpoint loads and reaches random reachable goals in the simulated arm,
+closed loop on the sensed pose (truth only scores)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workers.control.evaluate import evaluate, make_goals, random_goal_actuations, summarise
+from workers.control.executor import Executor
+from workers.control.policy import DEFAULT_CHECKPOINT, Pose2ActPolicy
+from workers.control.sweep import SweepSpec
+
+HOME = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_committed_checkpoint_is_complete_and_small():
+    assert DEFAULT_CHECKPOINT.stat().st_size < 4e6
+    policy = Pose2ActPolicy.load()
+    assert policy.net.config.n_linear == 20
+    assert str(policy.input_format) == "current+relative"
+    assert {"train_config", "history", "metrics", "split", "dataset"} <= set(policy.info)
+
+
+def test_reaches_random_goals_closed_loop(arm):
+    policy = Pose2ActPolicy.load()
+    goals = make_goals(arm, random_goal_actuations(SweepSpec(), 8, seed=123), HOME, limit=3)
+    assert len(goals) == 3
+    trials = evaluate(arm, policy, goals, HOME)
+    s = summarise(trials)
+    closed = [t.closed_cm for t in trials]
+    assert s["init_cm"]["median"] > 5.0  # goals are not trivially close
+    assert max(closed) < 1.0, closed  # cm, scored from truth
+    assert s["reached_sensed"] == 3
+
+
+def test_stop_halts_execution(arm):
+    policy = Pose2ActPolicy.load()
+    arm.actuate(HOME)
+    goal = make_goals(arm, random_goal_actuations(SweepSpec(), 4, seed=5), HOME, limit=1)[0]
+    ex = Executor(arm, policy)
+    seen = []
+
+    def halt_after_first(res):
+        seen.append(res.index)
+        ex.stop()
+
+    result = ex.run([goal.T_world_tip, goal.T_world_tip], on_waypoint=halt_after_first)
+    assert result.stopped and seen == [0] and len(result.waypoints) == 1

@@ -1,0 +1,227 @@
+"""Closed-loop execution of a list of tip-pose waypoints with the learned controller.
+
+Each control step: read the tip pose sensor, predict the actuations from (current pose, pose to
+reach), pass them through the `SafetyFilter` (reject non-finite, clip, rate-limit), apply, and
+repeat until the sensed tip is within tolerance of the waypoint or the step budget is spent.
+Only the sensed pose is used (as on hardware), never the simulator's truth.
+
+Goal correction (optional, `goal_correction` > 0, on by default): the network's systematic
+error near a goal is cancelled by integral action on the goal it is asked for,
+    p_ask <- p_ask + gain (p_goal - p_sensed),
+applied only after steps whose command was not rate limited (so that the arm had reached what
+was asked; anti-windup) and bounded by `max_correction_m`. With gain 0 this is the paper's
+plain loop.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from hyreach.se3 import Array, axis_angle_to_matrix, rotation_angle
+from sim_backend.protocol import ArmBackend
+from workers.control.policy import Pose2ActPolicy
+from workers.control.safety import RateLimits, SafeCommand, SafetyFilter
+
+
+class ExecutorConfig(BaseModel):
+    """Tolerances (sensed), step budgets, rate limits and the goal correction."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    position_tolerance_m: float = Field(0.003, gt=0, description="final waypoint")
+    waypoint_tolerance_m: float = Field(0.015, gt=0, description="intermediate waypoints")
+    max_steps: int = Field(20, ge=1, description="control steps for the final waypoint")
+    max_steps_waypoint: int = Field(6, ge=1, description="for each intermediate waypoint")
+    goal_correction: float = Field(0.8, ge=0, le=1.5, description="position integral gain")
+    orientation_correction: float = Field(0.0, ge=0, le=1.5, description="rotation gain")
+    orientation_tolerance_deg: float | None = Field(
+        None, gt=0, description="also require this (final waypoint); None: position only"
+    )
+    max_correction_m: float = Field(0.08, ge=0)
+    rate: RateLimits = Field(default_factory=RateLimits)
+    clip_to_training_range: bool = True
+
+
+@dataclass
+class StepRecord:
+    """One control step: sensed error before it (m), what was sent and why it was changed."""
+
+    position_error_m: float
+    applied: Array
+    note: str
+
+
+@dataclass
+class WaypointResult:
+    """Per-waypoint outcome, errors from the sensed pose: metres and degrees."""
+
+    index: int
+    reached: bool
+    steps: int
+    position_error_m: float
+    orientation_error_deg: float
+    rejected: int = 0
+    clipped_steps: int = 0
+    rate_limited_steps: int = 0
+    trace: list[StepRecord] = field(default_factory=list)
+
+
+@dataclass
+class ExecutionResult:
+    waypoints: list[WaypointResult]
+    stopped: bool = False
+
+    @property
+    def reached(self) -> bool:
+        return bool(self.waypoints) and all(w.reached for w in self.waypoints) and not self.stopped
+
+    @property
+    def steps(self) -> int:
+        return sum(w.steps for w in self.waypoints)
+
+
+ProgressFn = Callable[[WaypointResult], None]
+
+
+class Executor:
+    """Drives `backend` through waypoints with `policy` (see the module docstring)."""
+
+    def __init__(
+        self, backend: ArmBackend, policy: Pose2ActPolicy, config: ExecutorConfig | None = None
+    ) -> None:
+        self.backend = backend
+        self.policy = policy
+        self.config = config or ExecutorConfig()
+        info = backend.describe()
+        box = policy.output_range if self.config.clip_to_training_range else (None, None)
+        self.filter = SafetyFilter(info.lower, info.upper, self.config.rate, *box)
+        self._stop = threading.Event()
+
+    def stop(self) -> None:
+        """Halt at the next control step (thread-safe); also halts the motion in progress."""
+        self._stop.set()
+        self.backend.stop()
+
+    def run(
+        self, waypoints: Sequence[Array], on_waypoint: ProgressFn | None = None
+    ) -> ExecutionResult:
+        """Follow `waypoints` (each T_world_tip (4, 4), world frame, metres)."""
+        self._stop.clear()
+        js = self.backend.joint_state()
+        u_prev = np.r_[js.positions, js.pressures]
+        T_cur = self.backend.read_pose().T_world_tip
+        results: list[WaypointResult] = []
+        for i, T_goal in enumerate(waypoints):
+            final = i == len(waypoints) - 1
+            res, u_prev, T_cur = self._reach(i, np.asarray(T_goal, float), u_prev, T_cur, final)
+            results.append(res)
+            if on_waypoint is not None:
+                on_waypoint(res)
+            if self._stop.is_set():
+                return ExecutionResult(results, stopped=True)
+        return ExecutionResult(results)
+
+    def _reach(
+        self, index: int, T_goal: Array, u_prev: Array, T_cur: Array, final: bool
+    ) -> tuple[WaypointResult, Array, Array]:
+        cfg = self.config
+        tol = cfg.position_tolerance_m if final else cfg.waypoint_tolerance_m
+        budget = cfg.max_steps if final else cfg.max_steps_waypoint
+        ask = _Ask(T_goal, cfg)
+        res = WaypointResult(index, False, 0, np.inf, np.inf)
+        last: SafeCommand | None = None
+        best = (np.inf, u_prev)
+        while True:
+            err = T_goal[:3, 3] - T_cur[:3, 3]
+            res.position_error_m = float(np.linalg.norm(err))
+            res.orientation_error_deg = float(
+                np.degrees(rotation_angle(T_cur[:3, :3], T_goal[:3, :3]))
+            )
+            rot_ok = (
+                not final
+                or cfg.orientation_tolerance_deg is None
+                or res.orientation_error_deg <= cfg.orientation_tolerance_deg
+            )
+            if res.position_error_m <= tol and rot_ok:
+                res.reached = True
+                break
+            if res.steps >= budget or self._stop.is_set():
+                break
+            settled_ask = last is not None and not last.rate_limited.any() and not last.rejected
+            if res.position_error_m < best[0]:
+                best = (res.position_error_m, u_prev)
+                ask.remember()
+            elif settled_ask and res.position_error_m > 2.0 * best[0] + tol:
+                ask.back_off()  # the correction made things worse: return to the best ask
+                settled_ask = False
+            if settled_ask:
+                ask.correct(err, T_goal[:3, :3] @ T_cur[:3, :3].T)
+            if res.steps == budget - 1 and res.position_error_m > best[0] + tol:
+                last = self.filter(best[1], u_prev)  # last step: go back to the best seen
+            else:
+                last = self._command(T_cur, ask.T, u_prev)
+            res.rejected += int(last.rejected)
+            res.clipped_steps += int(last.clipped.any())
+            res.rate_limited_steps += int(last.rate_limited.any())
+            report = self.backend.actuate(last.applied)
+            u_prev, T_cur = report.applied, report.pose.T_world_tip
+            res.steps += 1
+            res.trace.append(StepRecord(res.position_error_m, report.applied, last.describe()))
+            if report.stopped:
+                self._stop.set()
+        return res, u_prev, T_cur
+
+    def _command(self, T_cur: Array, T_ask: Array, u_prev: Array) -> SafeCommand:
+        try:
+            predicted: object = self.policy.predict(T_cur, T_ask)
+        except (RuntimeError, ValueError, FloatingPointError):
+            predicted = None  # a failing network is a rejected prediction, never an arm command
+        return self.filter(predicted, u_prev)
+
+
+def _fractional(R: Array, gain: float) -> Array:
+    """R^gain (3, 3): the rotation about R's axis by gain times its angle."""
+    angle = rotation_angle(np.eye(3), R)
+    if angle < 1e-9:
+        return np.eye(3)
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    n = float(np.linalg.norm(axis))
+    if n < 1e-9:  # angle near pi: leave the ask as it is
+        return np.eye(3)
+    return axis_angle_to_matrix(axis / n * angle * gain)
+
+
+class _Ask:
+    """The pose the network is asked to reach: the goal plus the integral correction, with the
+    best ask so far kept for backing off (gain halves on every back-off)."""
+
+    def __init__(self, T_goal: Array, cfg: ExecutorConfig) -> None:
+        self.T_goal = T_goal
+        self.T = T_goal.copy()
+        self.cfg = cfg
+        self.gain = cfg.goal_correction
+        self.rot_gain = cfg.orientation_correction
+        self._best = self.T.copy()
+
+    def remember(self) -> None:
+        self._best = self.T.copy()
+
+    def back_off(self) -> None:
+        self.T = self._best.copy()
+        self.gain *= 0.5
+        self.rot_gain *= 0.5
+
+    def correct(self, err: Array, R_err: Array) -> None:
+        """`err` (3,) goal minus sensed position (m); `R_err` = R_goal R_sensed^T."""
+        corr = self.T[:3, 3] - self.T_goal[:3, 3] + self.gain * err
+        n = float(np.linalg.norm(corr))
+        if n > self.cfg.max_correction_m:
+            corr *= self.cfg.max_correction_m / n
+        self.T[:3, 3] = self.T_goal[:3, 3] + corr
+        if self.rot_gain > 0:
+            self.T[:3, :3] = _fractional(R_err, self.rot_gain) @ self.T[:3, :3]
