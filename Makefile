@@ -15,10 +15,10 @@ test: setup
 	$(PY) -m pytest
 
 lint: setup
-	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check . && $(VENV)/bin/mypy hyreach sim_backend clients
+	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check . && $(VENV)/bin/mypy hyreach sim_backend clients workers bench
 
 bench: setup
-	$(PY) -m bench.run_all --out docs/BENCHMARKS.md
+	$(PY) -m bench.sim_bench && $(PY) -m bench.planning_bench && $(PY) -m bench.control_bench
 
 clean:
 	rm -rf out .pytest_cache

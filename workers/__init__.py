@@ -1,2 +1,3 @@
-"""The perception, planning and control workers and the arm node, each its own package,
-talking over zenoh. Built by the perception, planning, control and service issues."""
+"""The workers, one package per kind, talking over zenoh (`workers.runtime`): `planning`
+(shape-aware planning) and `control` (the learned controller); perception and the arm node
+arrive with their issues. No worker imports another worker."""
