@@ -29,12 +29,18 @@ def cmd_worker(args: argparse.Namespace) -> int:
 
     session = open_session(_settings(args))
     worker_id = args.id or f"{socket.gethostname()}-{args.kind}"
+    backend = None
     if args.kind == "planning":
         from workers.planning.worker import serve
 
         node = serve(session, worker_id)
-    else:  # argparse restricts the choices; other kinds arrive with their issues
-        raise SystemExit(f"unknown worker kind {args.kind!r}")
+    else:  # arm: serve a backend, reset in the scene first
+        from sim_backend.factory import make_backend
+        from workers.arm.node import serve_arm
+
+        backend = make_backend(args.backend)
+        backend.reset(args.scene, args.seed)
+        node = serve_arm(session, worker_id, backend)
     print(
         json.dumps(
             {
@@ -49,6 +55,8 @@ def cmd_worker(args: argparse.Namespace) -> int:
         _wait_for_signal()
     finally:
         node.close()
+        if backend is not None:
+            backend.close()
         session.close()
     return 0
 
@@ -69,7 +77,15 @@ def add_parsers(sub: Any) -> None:
     from workers.runtime.session import DEFAULT_HUB
 
     w = sub.add_parser("worker", help="run a worker on zenoh")
-    w.add_argument("kind", choices=("planning",), help="which worker")
+    w.add_argument("kind", choices=("planning", "arm"), help="which worker")
+    w.add_argument(
+        "--backend",
+        choices=("pybullet", "rigid-only", "planar"),
+        default="pybullet",
+        help="arm: the backend to serve",
+    )
+    w.add_argument("--scene", default="open", help="arm: built-in scene or scene file to reset in")
+    w.add_argument("--seed", type=int, default=0, help="arm: trial seed for the reset")
     w.add_argument("--id", default=None, help="worker id (default: HOST-KIND)")
     w.add_argument("--mode", choices=("peer", "client"), default="peer")
     w.add_argument(

@@ -7,6 +7,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 from workers.planning.messages import decode_reply, encode_request
 from workers.runtime import WorkerClient, open_session
 from workers.runtime.session import ZenohSettings, hub_settings
@@ -54,4 +56,45 @@ def test_planning_worker_process_serves_and_stops(tmp_path):
         if proc.poll() is None:
             proc.kill()
         client_session.close()
+        hub.close()
+
+
+def test_arm_worker_process_serves_a_backend(tmp_path):
+    from workers.arm.proxy import ZenohArm
+
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    hub = open_session(hub_settings(endpoint))
+    exe = sys.prefix + "/bin/hyreach"
+    cmd = [
+        exe,
+        "worker",
+        "arm",
+        "--id",
+        "a1",
+        "--backend",
+        "planar",
+        "--scene",
+        "open",
+        "--connect",
+        endpoint,
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+    session = open_session(ZenohSettings(connect=(endpoint,)))
+    try:
+        assert json.loads(proc.stdout.readline())["token"] == "hyreach/workers/arm/a1"
+        arm = ZenohArm(session, "a1")
+        t0 = time.time()
+        while arm._client.live() != ["a1"] and time.time() - t0 < 10:
+            time.sleep(0.1)
+        assert arm.describe().kind == "planar"
+        u = arm.joint_state().positions
+        rep = arm.actuate(np.r_[u, 0.0, 0.0, 200.0])
+        assert rep.clipped[8] and rep.settled
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=10) == 0
+        arm.close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        session.close()
         hub.close()

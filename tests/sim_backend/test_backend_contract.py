@@ -1,5 +1,7 @@
 """The ArmBackend contract, run against every simulated implementation."""
 
+import contextlib
+import socket
 import threading
 import time
 
@@ -11,12 +13,46 @@ from hyreach.state import ActuationReport, BackendInfo, CameraView, JointState, 
 from sim_backend.factory import make_backend
 from sim_backend.protocol import CAP_CAPTURE, ArmBackend
 
-BACKENDS = ["pybullet", "rigid-only", "planar"]
+BACKENDS = ["pybullet", "rigid-only", "planar", "zenoh"]
+
+
+@contextlib.contextmanager
+def _backend(kind: str):
+    """A backend of `kind`; "zenoh" is a ZenohArm proxy talking, over a real loopback zenoh
+    network, to an arm node serving the PyBullet arm."""
+    if kind != "zenoh":
+        with make_backend(kind) as b:
+            yield b
+        return
+    from workers.arm.node import serve_arm
+    from workers.arm.proxy import ZenohArm
+    from workers.runtime.session import ZenohSettings, hub_settings, open_session
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    hub = open_session(hub_settings(endpoint))
+    node_session = open_session(ZenohSettings(connect=(endpoint,)))
+    client_session = open_session(ZenohSettings(connect=(endpoint,)))
+    sim = make_backend("pybullet")
+    node = serve_arm(node_session, "arm0", sim)
+    proxy = ZenohArm(client_session, "arm0")
+    t0 = time.time()
+    while proxy._client.live() != ["arm0"] and time.time() - t0 < 5:
+        time.sleep(0.05)
+    try:
+        yield proxy
+    finally:
+        proxy.close()
+        node.close()
+        sim.close()
+        for sess in (client_session, node_session, hub):
+            sess.close()
 
 
 @pytest.fixture(scope="module", params=BACKENDS)
 def backend(request):
-    with make_backend(request.param) as b:
+    with _backend(request.param) as b:
         b.reset("open", seed=1)
         yield b
 
@@ -36,17 +72,17 @@ def _is_pose(T: np.ndarray) -> bool:
 
 @pytest.mark.parametrize("kind", BACKENDS)
 def test_describe_needs_no_reset_and_driving_does(kind):
-    b = make_backend(kind)
-    try:
+    with _backend(kind) as b:
         assert isinstance(b, ArmBackend)
         info = b.describe()
-        assert isinstance(info, BackendInfo) and info.kind == kind
+        assert isinstance(info, BackendInfo) and info.kind == (
+            "pybullet" if kind == "zenoh" else kind
+        )
         assert info.lower.shape == info.upper.shape == (9,) and (info.lower <= info.upper).all()
         with pytest.raises(BackendError, match="reset"):
             b.actuate(np.zeros(9))
         with pytest.raises(BackendError, match="reset"):
             b.read_pose()
-    finally:
         b.close()
         b.close()  # idempotent
 

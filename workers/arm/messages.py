@@ -1,0 +1,126 @@
+"""Arm node messages (hyreach.wire frames) and their conversion to and from hyreach.state."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hyreach.state import ActuationReport, BackendInfo, CameraView, JointState, TipPose
+from hyreach.wire import WireError, pack, unpack
+
+KIND = "arm"
+VERBS = ("describe", "reset", "actuate", "pose", "joints", "capture", "stop")
+
+
+def expect(data: bytes, kind: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Body and arrays of a frame that must be of type `kind`."""
+    got, body, arrays = unpack(data)
+    if got != kind:
+        raise WireError(f"expected a {kind!r} message, got {got!r}")
+    return body, arrays
+
+
+def _need(arrays: dict[str, np.ndarray], name: str, shape: tuple[int, ...]) -> np.ndarray:
+    a = arrays.get(name)
+    if a is None or a.shape != shape:
+        raise WireError(
+            f"array {name!r} must have shape {shape}, got {None if a is None else a.shape}"
+        )
+    return a
+
+
+def pack_pose(p: TipPose) -> bytes:
+    return pack("pose", {"stamp": p.stamp}, {"T_world_tip": p.T_world_tip})
+
+
+def unpack_pose(data: bytes) -> TipPose:
+    body, arrays = expect(data, "pose")
+    return TipPose(T_world_tip=_need(arrays, "T_world_tip", (4, 4)), stamp=float(body["stamp"]))
+
+
+def pack_report(r: ActuationReport) -> bytes:
+    body = {
+        "settled": r.settled,
+        "steps": r.steps,
+        "sim_time": r.sim_time,
+        "stopped": r.stopped,
+        "stamp": r.pose.stamp,
+    }
+    arrays = {
+        "requested": r.requested,
+        "applied": r.applied,
+        "clipped": r.clipped.astype(bool),
+        "T_world_tip": r.pose.T_world_tip,
+    }
+    return pack("actuation_report", body, arrays)
+
+
+def unpack_report(data: bytes) -> ActuationReport:
+    body, a = expect(data, "actuation_report")
+    pose = TipPose(T_world_tip=_need(a, "T_world_tip", (4, 4)), stamp=float(body["stamp"]))
+    return ActuationReport(
+        requested=_need(a, "requested", (9,)),
+        applied=_need(a, "applied", (9,)),
+        clipped=_need(a, "clipped", (9,)),
+        pose=pose,
+        settled=bool(body["settled"]),
+        steps=int(body["steps"]),
+        sim_time=float(body["sim_time"]),
+        stopped=bool(body["stopped"]),
+    )
+
+
+def pack_view(v: CameraView) -> bytes:
+    return pack(
+        "camera_view", {"stamp": v.stamp}, {"rgb": v.rgb, "T_world_cam": v.T_world_cam, "K": v.K}
+    )
+
+
+def unpack_view(data: bytes) -> CameraView:
+    body, a = expect(data, "camera_view")
+    rgb = a.get("rgb")
+    if rgb is None or rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise WireError("camera_view needs an (H, W, 3) uint8 array 'rgb'")
+    return CameraView(
+        rgb=rgb,
+        T_world_cam=_need(a, "T_world_cam", (4, 4)),
+        K=_need(a, "K", (3, 3)),
+        stamp=float(body["stamp"]),
+    )
+
+
+def pack_joints(j: JointState) -> bytes:
+    return pack(
+        "joint_state",
+        {},
+        {"positions": j.positions, "velocities": j.velocities, "pressures": j.pressures},
+    )
+
+
+def unpack_joints(data: bytes) -> JointState:
+    _, a = expect(data, "joint_state")
+    return JointState(
+        positions=_need(a, "positions", (6,)),
+        velocities=_need(a, "velocities", (6,)),
+        pressures=_need(a, "pressures", (3,)),
+    )
+
+
+def pack_info(i: BackendInfo) -> bytes:
+    return pack(
+        "backend_info",
+        {"kind": i.kind, "capabilities": sorted(i.capabilities), "note": i.note},
+        {"lower": i.lower, "upper": i.upper},
+    )
+
+
+def unpack_info(data: bytes) -> BackendInfo:
+    body, a = expect(data, "backend_info")
+    return BackendInfo(
+        kind=str(body["kind"]),
+        capabilities=frozenset(body["capabilities"]),
+        lower=_need(a, "lower", (9,)),
+        upper=_need(a, "upper", (9,)),
+        note=str(body.get("note", "")),
+    )
