@@ -34,6 +34,10 @@ def cmd_worker(args: argparse.Namespace) -> int:
         from workers.planning.worker import serve
 
         node = serve(session, worker_id)
+    elif args.kind == "control":
+        from workers.control.worker import serve as serve_control
+
+        node = serve_control(session, worker_id)
     else:  # arm: serve a backend, reset in the scene first
         from sim_backend.factory import make_backend
         from workers.arm.node import serve_arm
@@ -77,7 +81,7 @@ def add_parsers(sub: Any) -> None:
     from workers.runtime.session import DEFAULT_HUB
 
     w = sub.add_parser("worker", help="run a worker on zenoh")
-    w.add_argument("kind", choices=("planning", "arm"), help="which worker")
+    w.add_argument("kind", choices=("planning", "control", "arm"), help="which worker")
     w.add_argument(
         "--backend",
         choices=("pybullet", "rigid-only", "planar"),
