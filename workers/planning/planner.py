@@ -123,14 +123,14 @@ def goal_configurations(
     rng: np.random.Generator,
 ) -> tuple[Array, Array]:
     """Feasible IK solutions (G, 9) for the candidates and the candidate index of each (G,).
-    Each candidate gets up to `IK_ROUNDS` rounds of `ik_seeds` seeds (the start, small
-    perturbations of it, then uniform draws) until it has a feasible solution."""
-    sols: list[Array] = []
-    owner: list[int] = []
-    for ci, cand in enumerate(candidates):
-        if len(set(owner)) >= GOAL_CANDIDATES_USED:
-            break  # the candidates come best first; a few with solutions are plenty
-        for rnd in range(IK_ROUNDS):
+    Rounds of `ik_seeds` seeds (the start and small perturbations of it first, then uniform
+    draws) go over the candidates that have no solution yet, best candidate first, and stop
+    after a round that found any, or once `GOAL_CANDIDATES_USED` candidates have some."""
+    found: dict[int, Array] = {}
+    for rnd in range(IK_ROUNDS):
+        for ci, cand in enumerate(candidates):
+            if ci in found or len(found) >= GOAL_CANDIDATES_USED:
+                continue
             seeds = lower + rng.random((settings.ik_seeds, 9)) * (upper - lower)
             if rnd == 0:
                 seeds[0] = start
@@ -141,10 +141,11 @@ def goal_configurations(
             u = u[(pe <= cand.position_tolerance) & (ae <= cand.angle_tolerance)]
             u = u[checker.feasible(u)] if len(u) else u
             if len(u):
-                u = u[np.argsort(np.linalg.norm(u - start, axis=1))][:MAX_GOAL_CONFIGS]
-                sols.append(u)
-                owner += [ci] * len(u)
-                break
+                found[ci] = u[np.argsort(np.linalg.norm(u - start, axis=1))][:MAX_GOAL_CONFIGS]
+        if found:
+            break
+    sols = [found[ci] for ci in sorted(found)]
+    owner = [ci for ci in sorted(found) for _ in range(len(found[ci]))]
     if not sols or not owner:
         raise PlanningError(
             "no_goal_configuration",
