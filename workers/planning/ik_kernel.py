@@ -9,26 +9,15 @@ import math
 import numpy as np
 from numba import njit
 
+from workers.planning.kernels import arc_point, cc_params
+
 
 @njit(cache=True)
 def _cc_local(p, dirs, p_max, coeffs, length):
     """Tip position and tangent in the soft base frame for pressures p (3,) kPa."""
-    vx = (p[0] * dirs[0, 0] + p[1] * dirs[1, 0] + p[2] * dirs[2, 0]) / p_max
-    vy = (p[0] * dirs[0, 1] + p[1] * dirs[1, 1] + p[2] * dirs[2, 1]) / p_max
-    m = math.sqrt(vx * vx + vy * vy)
-    kappa, mk = 0.0, m
-    for c in range(coeffs.shape[0]):
-        kappa += coeffs[c] * mk
-        mk *= m
-    if m > 1e-12:
-        cphi, sphi = -vx / m, -vy / m
-    else:
-        cphi, sphi = 1.0, 0.0
+    kappa, cphi, sphi = cc_params(p[0], p[1], p[2], dirs, p_max, coeffs)
+    radial, axial = arc_point(kappa, length)
     th = kappa * length
-    if abs(th) < 1e-9:
-        radial, axial = 0.5 * kappa * length * length, length
-    else:
-        radial, axial = (1.0 - math.cos(th)) / kappa, math.sin(th) / kappa
     out = np.empty(6)
     out[0], out[1], out[2] = cphi * radial, sphi * radial, axial
     out[3], out[4], out[5] = cphi * math.sin(th), sphi * math.sin(th), math.cos(th)

@@ -26,6 +26,31 @@ def _lookup(field, origin, inv_voxel, x, y, z, outside):
 
 
 @njit(cache=True, fastmath=False)
+def cc_params(p0, p1, p2, dirs, p_max, coeffs):
+    """(kappa 1/m, cos phi, sin phi) of the CC model for chamber pressures p0..p2 (kPa):
+    the segment bends away from the net pressurised side; kappa is the calibrated polynomial."""
+    vx = (p0 * dirs[0, 0] + p1 * dirs[1, 0] + p2 * dirs[2, 0]) / p_max
+    vy = (p0 * dirs[0, 1] + p1 * dirs[1, 1] + p2 * dirs[2, 1]) / p_max
+    m = math.sqrt(vx * vx + vy * vy)
+    kappa, mk = 0.0, m
+    for c in range(coeffs.shape[0]):
+        kappa += coeffs[c] * mk
+        mk *= m
+    if m > 1e-12:
+        return kappa, -vx / m, -vy / m
+    return kappa, 1.0, 0.0
+
+
+@njit(cache=True, fastmath=False)
+def arc_point(kappa, s):
+    """(radial, axial) offset (m) of the CC arc at arc length s, straight-limit safe."""
+    th = kappa * s
+    if abs(th) < 1e-9:
+        return 0.5 * kappa * s * s, s
+    return (1.0 - math.cos(th)) / kappa, math.sin(th) / kappa
+
+
+@njit(cache=True, fastmath=False)
 def _cell(field, i, j, k, outside):
     if i < 0 or j < 0 or k < 0 or i >= field.shape[0] or j >= field.shape[1] or k >= field.shape[2]:
         return outside
@@ -137,18 +162,7 @@ def check_batch(
         bx, by, bz = px + r02 * mount, py + r12 * mount, pz + r22 * mount
         pts[7, 0], pts[7, 1], pts[7, 2] = bx, by, bz
         # CC parameters from pressures
-        vx = (u[b, 6] * dirs[0, 0] + u[b, 7] * dirs[1, 0] + u[b, 8] * dirs[2, 0]) / p_max
-        vy = (u[b, 6] * dirs[0, 1] + u[b, 7] * dirs[1, 1] + u[b, 8] * dirs[2, 1]) / p_max
-        m = math.sqrt(vx * vx + vy * vy)
-        kappa = 0.0
-        mk = m
-        for c in range(coeffs.shape[0]):
-            kappa += coeffs[c] * mk
-            mk *= m
-        if m > 1e-12:
-            cphi, sphi = -vx / m, -vy / m
-        else:
-            cphi, sphi = 1.0, 0.0
+        kappa, cphi, sphi = cc_params(u[b, 6], u[b, 7], u[b, 8], dirs, p_max, coeffs)
         hits = 0
         if mode != MODE_TIP:
             for g in range(group_seg.shape[0]):
@@ -180,12 +194,7 @@ def check_batch(
         pen = 0
         first = n_soft - 1 if mode == MODE_TIP else 0
         for i in range(first, n_soft):
-            s = soft_s[i]
-            th = kappa * s
-            if abs(th) < 1e-9:
-                radial, axial = 0.5 * kappa * s * s, s
-            else:
-                radial, axial = (1.0 - math.cos(th)) / kappa, math.sin(th) / kappa
+            radial, axial = arc_point(kappa, soft_s[i])
             lx, ly, lz = cphi * radial, sphi * radial, axial
             x = bx + r00 * lx + r01 * ly + r02 * lz
             y = by + r10 * lx + r11 * ly + r12 * lz
