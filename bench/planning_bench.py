@@ -6,7 +6,6 @@ time and success per scene, and the same problems planned by OMPL's RRTstar and 
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
 
@@ -15,7 +14,7 @@ import numpy as np
 from bench.planning_measure import OMPL_PLANNERS, ProblemRecord, solve_problem, throughput
 from bench.planning_ompl import callback_overhead
 from bench.planning_problems import SCENES, prepare, problems
-from bench.report import machine_line, pct, write_section
+from bench.report import machine_line, pct, section_main
 from hyreach import DEFAULT_ARM
 from sim_backend.ground_truth_grid import ground_truth_grid
 from sim_backend.scenes import instantiate, load_scene
@@ -259,16 +258,7 @@ def run(quick: bool) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument(
-        "--quick", action="store_true", help="2 seeds, fewer configurations: a smoke run"
-    )
-    ap.add_argument("--no-write", action="store_true", help="print only")
-    args = ap.parse_args()
-    body = run(args.quick)
-    print(body)
-    if not args.no_write:
-        print(f"\nwritten to {write_section('planning', body)}")
+    section_main("planning", __doc__, run)
 
 
 if __name__ == "__main__":

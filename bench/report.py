@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
 import platform
 import subprocess
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -54,3 +56,16 @@ def write_section(name: str, body: str, doc: Path = DOC) -> Path:
     doc.parent.mkdir(parents=True, exist_ok=True)
     doc.write_text(text)
     return doc
+
+
+def section_main(name: str, description: str | None, run: Callable[[bool], str]) -> None:
+    """The command line every simple benchmark shares: `--quick`, `--no-write`; prints the
+    section and writes it into docs/BENCHMARKS.md."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--quick", action="store_true", help="small counts, for a smoke run")
+    ap.add_argument("--no-write", action="store_true", help="print only")
+    args = ap.parse_args()
+    body = run(args.quick)
+    print(body)
+    if not args.no_write:
+        print(f"\nwritten to {write_section(name, body)}")

@@ -6,12 +6,11 @@ tip-camera frame, and the CC model's tip error against the simulated segment.
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
-from bench.report import machine_line, pct, write_section
+from bench.report import machine_line, pct, section_main
 from sim_backend.calibration import calibrate
 from sim_backend.config import PyBulletConfig
 from sim_backend.pybullet.backend import PyBulletArm
@@ -118,14 +117,7 @@ def run(quick: bool) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--quick", action="store_true", help="small counts, for a smoke run")
-    ap.add_argument("--no-write", action="store_true", help="print only")
-    args = ap.parse_args()
-    body = run(args.quick)
-    print(body)
-    if not args.no_write:
-        print(f"\nwritten to {write_section('sim', body)}")
+    section_main("sim", __doc__, run)
 
 
 if __name__ == "__main__":

@@ -65,12 +65,13 @@ def make_goals(arm: PyBulletArm, actuations: Array, home: Array, limit: int) -> 
     return goals
 
 
-def _score(arm: PyBulletArm, goal: Goal) -> tuple[float, float]:
+def truth_error(arm: PyBulletArm, T_goal: Array) -> tuple[float, float]:
+    """Scoring only (simulator truth): true tip position error (cm) and rotation error (deg)
+    to the goal pose T_goal (4, 4)."""
     assert arm.truth is not None
     T = arm.truth.true_tip_pose()
-    cm = 100.0 * float(np.linalg.norm(T[:3, 3] - goal.T_world_tip[:3, 3]))
-    deg = float(np.degrees(rotation_angle(T[:3, :3], goal.T_world_tip[:3, :3])))
-    return cm, deg
+    cm = 100.0 * float(np.linalg.norm(T[:3, 3] - T_goal[:3, 3]))
+    return cm, float(np.degrees(rotation_angle(T[:3, :3], T_goal[:3, :3])))
 
 
 def evaluate(
@@ -96,13 +97,13 @@ def evaluate(
         )
         cmd = one_shot(policy.predict(start, g.T_world_tip), home)
         arm.actuate(cmd.applied)
-        open_cm, open_deg = _score(arm, g)
+        open_cm, open_deg = truth_error(arm, g.T_world_tip)
         closed_cm = closed_deg = float("nan")
         steps, reached = 0, False
         if closed_loop:
             arm.actuate(home)
             result = executor.run([g.T_world_tip])
-            closed_cm, closed_deg = _score(arm, g)
+            closed_cm, closed_deg = truth_error(arm, g.T_world_tip)
             steps, reached = result.steps, result.reached
         trials.append(Trial(init_cm, open_cm, open_deg, closed_cm, closed_deg, steps, reached))
     arm.actuate(home)

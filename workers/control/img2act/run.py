@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hyreach.se3 import Array, rotation_angle
+from hyreach.se3 import Array
+from workers.control.evaluate import truth_error
 from workers.control.img2act.data import downsample
 from workers.control.img2act.train import Img2ActPolicy
 from workers.control.safety import RateLimits, SafetyFilter
@@ -53,10 +54,10 @@ def evaluate_img2act(
         T_goal = a.truth.true_tip_pose()
         goal_img = downsample(a.capture().rgb)
         a.actuate(home)
-        init = _err(a, T_goal)[0]
+        init = truth_error(a, T_goal)[0]
         cmd = one_shot(policy.predict(downsample(a.capture().rgb), goal_img), home)
         a.actuate(cmd.applied)
-        open_cm = _err(a, T_goal)[0]
+        open_cm = truth_error(a, T_goal)[0]
         u_prev = a.actuate(home).applied
         steps = 0
         for steps in range(1, max_steps + 1):  # noqa: B007
@@ -67,16 +68,9 @@ def evaluate_img2act(
                 and np.abs(u_prev - u_prev_old)[6:].max() < 1.0
             ):
                 break
-        cm, deg = _err(a, T_goal)
+        cm, deg = truth_error(a, T_goal)
         trials.append(ImgTrial(init, open_cm, cm, deg, steps))
         if len(trials) >= limit:
             break
     a.actuate(home)
     return trials
-
-
-def _err(arm: PyBulletArm, T_goal: Array) -> tuple[float, float]:
-    assert arm.truth is not None
-    T = arm.truth.true_tip_pose()
-    cm = 100.0 * float(np.linalg.norm(T[:3, 3] - T_goal[:3, 3]))
-    return cm, float(np.degrees(rotation_angle(T[:3, :3], T_goal[:3, :3])))
