@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hyreach.approach import approach_candidates
 from hyreach.arm_description import ArmDescription
 from hyreach.occupancy import OccupancyGrid
 from hyreach.scene.schema import GoalObject
 from hyreach.se3 import Array
 from sim_backend.ground_truth_grid import ground_truth_grid
 from sim_backend.scenes import instantiate, load_scene
-from workers.planning.candidates import approach_candidates
 from workers.planning.checker import FeasibilityChecker
 from workers.planning.planner import (
     goal_configurations,

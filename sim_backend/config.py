@@ -52,6 +52,12 @@ class PyBulletConfig(BaseModel):
     max_time: float = Field(6.0, gt=0, description="simulated-time budget per actuate call, s")
     rigid_only: bool = Field(False, description="replace the soft segment by a rigid link")
     sensor_seed: int | None = Field(None, description="noise seed; None: derived from reset seed")
+    capture_pose_samples: int = Field(
+        16,
+        ge=1,
+        le=256,
+        description="tracker readings averaged into a frame's camera pose (the arm is still)",
+    )
     cache_dir: str | None = Field(None, description="where generated URDF/textures go")
 
 

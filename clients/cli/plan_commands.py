@@ -17,6 +17,7 @@ def plan_on_scene(
 ) -> dict[str, Any]:
     """Plan from the scene's home to `goal` on the true grid (an ablation-style oracle grid: the
     planner itself only ever reads a grid), write JSON and a picture, return the summary."""
+    from hyreach.approach import approach_candidates
     from hyreach.arm_description import DEFAULT_ARM
     from hyreach.backbone import backbone_points
     from hyreach.primitive_sdf import bounding_box
@@ -24,7 +25,6 @@ def plan_on_scene(
     from sim_backend.pybullet.backend import PyBulletArm
     from sim_backend.pybullet.snapshot import draw_path, third_person_rgb, write_png
     from sim_backend.scenes import instantiate, load_scene
-    from workers.planning.candidates import approach_candidates
     from workers.planning.planner import plan_path
     from workers.planning.problem import PlannerSettings, PlanningError
 

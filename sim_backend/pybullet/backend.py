@@ -287,6 +287,16 @@ class PyBulletArm:
             noisy[:3, :3] = T[:3, :3] @ axis_angle_to_matrix(rot)
             return TipPose(T_world_tip=noisy, stamp=self._sim_time)
 
+    def _averaged_pose(self, n: int) -> Array:
+        """The mean of `n` tracker readings of the still tip (4, 4): positions averaged,
+        rotations averaged and projected back onto SO(3)."""
+        reads = [self.read_pose().T_world_tip for _ in range(n)]
+        T = np.mean(reads, axis=0)
+        U, _, Vt = np.linalg.svd(T[:3, :3])
+        T[:3, :3] = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+        T[3] = (0.0, 0.0, 0.0, 1.0)
+        return T
+
     def joint_state(self) -> JointState:
         with self._lock:
             pb = self._require_reset()
@@ -304,10 +314,10 @@ class PyBulletArm:
             frame = render(
                 pb, camera_from_tip(self.true_tip(), cam), cam, self._scene.scene.lighting
             )
-            sensed = self.read_pose()
+            sensed = self._averaged_pose(self.config.capture_pose_samples)
             return CameraView(
                 rgb=frame.rgb,
-                T_world_cam=camera_from_tip(sensed.T_world_tip, cam),
+                T_world_cam=camera_from_tip(sensed, cam),
                 K=cam.K,
                 stamp=self._sim_time,
             )

@@ -12,9 +12,9 @@ from bench.planning_measure import solve_problem, throughput
 from bench.planning_ompl import callback_overhead, path_passes, plan_ompl
 from bench.planning_problems import Problem, goal_radius, home, prepare
 from hyreach import DEFAULT_ARM
+from hyreach.approach import approach_candidates
 from hyreach.scene.schema import Box, GoalObject, Sphere
 from sim_backend.ground_truth_grid import voxelise
-from workers.planning.candidates import approach_candidates
 
 
 @pytest.fixture(scope="module")

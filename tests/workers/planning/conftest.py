@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from hyreach.approach import approach_candidates
 from sim_backend.ground_truth_grid import ground_truth_grid
 from sim_backend.scenes import instantiate, load_scene
-from workers.planning.candidates import approach_candidates
 from workers.planning.problem import HOME, GoalCandidate
 
 APPROACHES = (

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from hyreach.goals import GoalCandidate
 from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
-from workers.planning.problem import GoalCandidate
 
 
 def sphere_directions(n: int) -> Array:
