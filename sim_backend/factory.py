@@ -10,21 +10,23 @@ from pydantic import Field, TypeAdapter, ValidationError
 
 from hyreach.errors import ConfigError
 from sim_backend.config import PyBulletConfig, RigidOnlyConfig
+from sim_backend.hardware.settings import HardwareConfig
 from sim_backend.planar.config import PlanarConfig
 from sim_backend.protocol import ArmBackend
 
-BackendConfig = Annotated[
-    PyBulletConfig | RigidOnlyConfig | PlanarConfig, Field(discriminator="type")
-]
-BACKEND_TYPES = ("pybullet", "rigid-only", "planar")
+AnyBackendConfig = PyBulletConfig | RigidOnlyConfig | PlanarConfig | HardwareConfig
+BackendConfig = Annotated[AnyBackendConfig, Field(discriminator="type")]
+BACKEND_TYPES = ("pybullet", "rigid-only", "planar", "hardware")
 
 _adapter: TypeAdapter[Any] = TypeAdapter(BackendConfig)
 
 
-def parse_backend_config(data: dict[str, Any]) -> PyBulletConfig | RigidOnlyConfig | PlanarConfig:
-    """Validate a backend configuration mapping; errors name the field and what was expected."""
+def parse_backend_config(data: dict[str, Any]) -> AnyBackendConfig:
+    """Validate a backend configuration mapping; errors name the field and what was expected.
+    The hardware backend has required settings (its devices): load them with
+    `sim_backend.hardware.load_hardware_config`."""
     try:
-        config: PyBulletConfig | RigidOnlyConfig | PlanarConfig = _adapter.validate_python(data)
+        config: AnyBackendConfig = _adapter.validate_python(data)
         return config
     except ValidationError as exc:
         lines = [
@@ -36,12 +38,16 @@ def parse_backend_config(data: dict[str, Any]) -> PyBulletConfig | RigidOnlyConf
         ) from None
 
 
-def make_backend(config: PyBulletConfig | PlanarConfig | dict[str, Any] | str) -> ArmBackend:
+def make_backend(config: AnyBackendConfig | dict[str, Any] | str) -> ArmBackend:
     """Build a backend from its config, a config mapping, or just a type name."""
     if isinstance(config, str):
         config = parse_backend_config({"type": config})
     elif isinstance(config, dict):
         config = parse_backend_config(config)
+    if isinstance(config, HardwareConfig):
+        from sim_backend.hardware.arm import HardwareArm
+
+        return HardwareArm(config)
     if isinstance(config, PlanarConfig):
         from sim_backend.planar.backend import PlanarBackend
 

@@ -24,9 +24,23 @@ def _wait_for_signal() -> None:
     done.wait()
 
 
+def _backend_config(args: argparse.Namespace) -> Any:
+    """The backend to build: a type name, or the hardware rig's config file (`--config`)."""
+    if args.backend != "hardware":
+        if args.config is not None:
+            raise SystemExit("--config is only read with --backend hardware")
+        return args.backend
+    if args.config is None:
+        raise SystemExit("--backend hardware needs --config FILE (see docs/HARDWARE.md)")
+    from sim_backend.hardware.settings import load_hardware_config
+
+    return load_hardware_config(args.config)
+
+
 def cmd_worker(args: argparse.Namespace) -> int:
     from workers.runtime.session import open_session
 
+    backend_config = _backend_config(args) if args.kind == "arm" else args.backend
     session = open_session(_settings(args))
     worker_id = args.id or f"{socket.gethostname()}-{args.kind}"
     backend = None
@@ -34,6 +48,10 @@ def cmd_worker(args: argparse.Namespace) -> int:
         from workers.planning.worker import serve
 
         node = serve(session, worker_id)
+    elif args.kind == "perception":
+        from workers.perception.worker import serve as serve_perception
+
+        node = serve_perception(session, worker_id)
     elif args.kind == "control":
         from workers.control.worker import serve as serve_control
 
@@ -42,7 +60,7 @@ def cmd_worker(args: argparse.Namespace) -> int:
         from sim_backend.factory import make_backend
         from workers.arm.node import serve_arm
 
-        backend = make_backend(args.backend)
+        backend = make_backend(backend_config)
         backend.reset(args.scene, args.seed)
         node = serve_arm(session, worker_id, backend)
     print(
@@ -77,16 +95,39 @@ def cmd_hub(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_live(args: argparse.Namespace) -> int:
+    """Exit 0 when worker ID of KIND (any worker of KIND without an id) has its liveliness
+    token up: a container health check."""
+    from workers.runtime.client import WorkerClient
+    from workers.runtime.session import open_session
+
+    session = open_session(_settings(args))
+    try:
+        client = WorkerClient(session, args.kind)
+        live = client.live(timeout=args.timeout)
+        client.close()
+    finally:
+        session.close()
+    ok = args.id in live if args.id else bool(live)
+    print(json.dumps({"kind": args.kind, "live": live, "ok": ok}))
+    return 0 if ok else 1
+
+
 def add_parsers(sub: Any) -> None:
     from workers.runtime.session import DEFAULT_HUB
 
     w = sub.add_parser("worker", help="run a worker on zenoh")
-    w.add_argument("kind", choices=("planning", "control", "arm"), help="which worker")
+    w.add_argument(
+        "kind", choices=("perception", "planning", "control", "arm"), help="which worker"
+    )
     w.add_argument(
         "--backend",
-        choices=("pybullet", "rigid-only", "planar"),
+        choices=("pybullet", "rigid-only", "planar", "hardware"),
         default="pybullet",
         help="arm: the backend to serve",
+    )
+    w.add_argument(
+        "--config", default=None, help="arm: hardware rig config file (YAML/JSON, with hardware)"
     )
     w.add_argument("--scene", default="open", help="arm: built-in scene or scene file to reset in")
     w.add_argument("--seed", type=int, default=0, help="arm: trial seed for the reset")
@@ -100,6 +141,14 @@ def add_parsers(sub: Any) -> None:
     )
     w.add_argument("--listen", action="append", default=None, help="zenoh endpoint to listen on")
     w.set_defaults(func=cmd_worker)
+    lv = sub.add_parser("live", help="exit 0 when a worker's liveliness token is up")
+    lv.add_argument("kind", help="worker kind (perception, planning, control, arm)")
+    lv.add_argument("id", nargs="?", default=None, help="worker id (default: any)")
+    lv.add_argument("--timeout", type=float, default=3.0, help="s")
+    lv.add_argument("--mode", choices=("peer", "client"), default="peer")
+    lv.add_argument("--connect", action="append", default=None, help="zenoh endpoint")
+    lv.add_argument("--listen", action="append", default=None, help=argparse.SUPPRESS)
+    lv.set_defaults(func=cmd_live)
     h = sub.add_parser("zenoh-hub", help="the loopback hub the embedded peers connect to")
     h.add_argument("--listen", default=DEFAULT_HUB, help="endpoint to listen on")
     h.set_defaults(func=cmd_hub)

@@ -13,13 +13,20 @@ from hyreach.state import ActuationReport, BackendInfo, CameraView, JointState, 
 from sim_backend.factory import make_backend
 from sim_backend.protocol import CAP_CAPTURE, ArmBackend
 
-BACKENDS = ["pybullet", "rigid-only", "planar", "zenoh"]
+BACKENDS = ["pybullet", "rigid-only", "planar", "zenoh", "hardware"]
 
 
 @contextlib.contextmanager
 def _backend(kind: str):
     """A backend of `kind`; "zenoh" is a ZenohArm proxy talking, over a real loopback zenoh
-    network, to an arm node serving the PyBullet arm."""
+    network, to an arm node serving the PyBullet arm; "hardware" is a HardwareArm driving the
+    protocol-level device emulators (RTDE on loopback TCP, regulator and tracker on ptys)."""
+    if kind == "hardware":
+        from sim_backend.hardware.emulators import EmulatedRig
+
+        with EmulatedRig() as rig, make_backend(rig.config()) as b:
+            yield b
+        return
     if kind != "zenoh":
         with make_backend(kind) as b:
             yield b
