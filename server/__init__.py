@@ -1,4 +1,4 @@
 """The FastAPI gateway (POST /reach, the WebSocket event stream, job store, orchestrator).
 
-Built by the service issue; nothing is served yet.
+`server.app.create_app` builds the app; `python -m server` runs it with uvicorn.
 """

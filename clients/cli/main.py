@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from clients.cli import control_commands, plan_commands, sim_commands, worker_commands
+from clients.cli import (
+    control_commands,
+    perceive_commands,
+    plan_commands,
+    reach_commands,
+    serve_commands,
+    sim_commands,
+    worker_commands,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -16,7 +24,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim_commands.add_parsers(sub)
     control_commands.add_parsers(sub)
     plan_commands.add_parsers(sub)
+    perceive_commands.add_parsers(sub)
     worker_commands.add_parsers(sub)
+    reach_commands.add_parsers(sub)
+    serve_commands.add_parsers(sub)
     return parser
 
 

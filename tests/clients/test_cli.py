@@ -62,3 +62,25 @@ def test_plan_names_an_unknown_goal(tmp_path, capsys):
         main(["plan", "--scene", "open", "--goal-object", "unicorn", "--out", str(tmp_path)]) == 2
     )
     assert "unicorn" in capsys.readouterr().err
+
+
+def test_perceive_writes_cloud_grid_images_and_json(tmp_path, capsys):
+    from hyreach.occupancy import OccupancyGrid
+
+    args = ["perceive", "--scene", "open", "--goal", "the blue mug", "--rounds", "0"]
+    assert main([*args, "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["found"] and out["reconstructor"] == "stereo"
+    assert out["truth_error_m"]["blue mug"] < 0.03
+    assert len(out["candidates"]) >= 1 and len(out["touch_candidates"]) >= 1
+    assert (tmp_path / "cloud.ply").read_bytes().startswith(b"ply\nformat binary_little_endian")
+    grid = OccupancyGrid.load(tmp_path / "grid.npz")
+    assert grid.counts()["occupied"] > 0
+    assert cv2.imread(str(tmp_path / "view_00.png")).shape == (240, 320, 3)
+    saved = json.loads((tmp_path / "perception.json").read_text())
+    assert saved["target"]["label"] == "blue mug"
+
+
+def test_perceive_refuses_a_malformed_goal(tmp_path, capsys):
+    assert main(["perceive", "--scene", "open", "--goal", "  ", "--out", str(tmp_path)]) == 2
+    assert "empty" in capsys.readouterr().err

@@ -74,7 +74,7 @@ def test_equal_pressures_cancel():
 
 
 @settings(max_examples=60)
-@given(st.floats(0.0, 14.0), phis)
+@given(st.floats(0.0, 13.5), phis)  # reachable in every bending direction (13.8 m^-1 at worst)
 def test_cc_to_pressures_inverts_pressures_to_cc(kappa, phi):
     soft = DEFAULT_ARM.soft
     p = cc_to_pressures(np.array([kappa]), np.array([phi]), soft)

@@ -127,6 +127,7 @@ class FeasibilityChecker:
         rigid_spacing: float = 0.02,
         motion_margin: float = 0.0,
         carve: list[tuple[Array, float]] | None = None,
+        soft_unknown: UnknownPolicy | None = None,
     ) -> None:
         n_soft = arm.backbone.n_soft
         if not 0 <= tau <= n_soft:
@@ -140,10 +141,12 @@ class FeasibilityChecker:
         v = grid.voxel
         half_diag = v * np.sqrt(3) / 2
         self._clearance = _clearance_mm(grid, unknown)
+        soft_unknown = unknown if soft_unknown is None or rigid_only else soft_unknown
+        soft_base = (
+            self._clearance if soft_unknown == unknown else _clearance_mm(grid, soft_unknown)
+        )
         self._soft_clearance = (
-            _carved_clearance_mm(grid, unknown, carve, self._clearance)
-            if carve
-            else self._clearance
+            _carved_clearance_mm(grid, soft_unknown, carve, soft_base) if carve else soft_base
         )
         self._outside = 0.0 if unknown == "occupied" else 255.0
         dh = arm.dh

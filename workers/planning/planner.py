@@ -75,7 +75,13 @@ def make_checker(
     effector only) or rigid-only (every link strict)."""
     if settings.method == "no-shape":
         return FeasibilityChecker(
-            grid, arm, tau=0, mode="tip", carve=carve, motion_margin=MOTION_MARGIN
+            grid,
+            arm,
+            tau=0,
+            mode="tip",
+            carve=carve,
+            motion_margin=MOTION_MARGIN,
+            soft_unknown=settings.soft_unknown,
         )
     if settings.method == "rigid-only":
         return FeasibilityChecker(
@@ -90,6 +96,7 @@ def make_checker(
         mode=settings.soft_contact,
         carve=carve,
         motion_margin=MOTION_MARGIN,
+        soft_unknown=settings.soft_unknown,
     )
 
 

@@ -34,6 +34,12 @@ class PlannerSettings(BaseModel):
 
     method: Method = "ours"
     tau: int = Field(6, ge=0, le=50, description="soft backbone samples allowed in contact")
+    soft_unknown: Literal["occupied", "free"] = Field(
+        "free",
+        description="how unknown voxels count for the soft segment (the rigid links always "
+        "count them as occupied): free, since it may touch and complies; occupied, to keep it "
+        "in observed space too",
+    )
     soft_contact: Literal["points", "tube"] = Field(
         "tube",
         description="tube: samples within the segment's radius of an occupied voxel count "

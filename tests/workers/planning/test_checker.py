@@ -122,3 +122,19 @@ def test_chunk_skipping_changes_no_count(scene_grids):
     slow = checker.counts(u)[0]
     np.testing.assert_array_equal(fast, slow)
     assert 0 < (fast > 0).mean() < 1
+
+
+def test_unknown_space_counts_for_the_soft_segment_only_when_asked():
+    u = np.asarray(HOME, dtype=float)
+    grid = OccupancyGrid.empty(np.array([-0.5, -0.7, -0.1]), np.array([1.3, 0.7, 1.0]), 0.01, FREE)
+    bb = backbone_points(u, DEFAULT_ARM)
+    soft = bb.points[0, bb.is_soft][-10:]  # the distal part, clear of the rigid links' margins
+    idx, inside = grid.index(soft)
+    assert inside.all()
+    grid.states[idx[:, 0], idx[:, 1], idx[:, 2]] = 0  # those voxels: unknown
+    strict = FeasibilityChecker(grid, DEFAULT_ARM, tau=25, soft_unknown="occupied")
+    lenient = FeasibilityChecker(grid, DEFAULT_ARM, tau=25, soft_unknown="free")
+    assert not strict.feasible(u[None])[0]
+    assert lenient.feasible(u[None])[0]
+    rigid_only = FeasibilityChecker(grid, DEFAULT_ARM, rigid_only=True, soft_unknown="free")
+    assert not rigid_only.feasible(u[None])[0]  # a rigid arm keeps to known space

@@ -1,0 +1,104 @@
+"""`hyreach serve`: the embedded deployment (zenoh hub, gateway, a worker of each kind and a
+simulated arm, each its own process, peers on loopback); Ctrl-C stops it cleanly. With
+`--reach TEXT` it runs that reach once everything is up, prints the result and stops."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import secrets
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+from clients.cli.reach_commands import STATE_FILE, _print_summary, add_reach_arguments, run_reach
+
+
+def _write_state(url: str, key: str) -> None:
+    STATE_FILE.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(STATE_FILE, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    with os.fdopen(fd, "w") as f:
+        json.dump({"url": url, "api_key": key}, f)
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    from server.stack import Stack, StackSpec
+
+    scene = args.scene or "clutter"
+    key = args.api_key or os.environ.get("HYREACH_API_KEY") or secrets.token_urlsafe(24)
+    spec = StackSpec(
+        hub_port=args.hub_port,
+        http_port=args.port,
+        api_key=key,
+        db_path=Path(args.db),
+        scene=scene,
+        backend=args.backend,
+        planning=args.planning,
+        control=args.control,
+        perception=args.perception,
+        log_dir=Path(args.logs),
+    )
+    stack = Stack(spec)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        stack.start()
+        live = stack.wait_ready(args.ready_timeout)
+        if not args.reach:  # a one-shot demo leaves a running `hyreach serve` reachable
+            _write_state(spec.url, key)
+        print(
+            json.dumps(
+                {
+                    "gateway": spec.url,
+                    "zenoh": spec.endpoint,
+                    "workers": live,
+                    "api_key_file": str(STATE_FILE),
+                    "logs": str(spec.log_dir),
+                }
+            ),
+            file=sys.stderr if args.reach else sys.stdout,
+            flush=True,
+        )
+        if args.reach:
+            ns = argparse.Namespace(
+                **{
+                    **vars(args),
+                    "text": args.reach,
+                    "url": spec.url,
+                    "api_key": key,
+                    "follow": True,
+                    "scene": scene,
+                }
+            )
+            summary = run_reach(ns)
+            if args.json:
+                print(json.dumps(summary, indent=2))
+            else:
+                _print_summary(summary)
+            return 0 if summary.get("state") == "DONE" else 1
+        stop.wait()
+        return 0
+    finally:
+        stack.stop()
+        print("hyreach serve: stopped", file=sys.stderr, flush=True)
+
+
+def add_parsers(sub: Any) -> None:
+    s = sub.add_parser("serve", help="run the gateway, one worker of each kind and a simulated arm")
+    s.add_argument("--port", type=int, default=8000, help="gateway HTTP port (127.0.0.1)")
+    s.add_argument("--hub-port", type=int, default=7447, help="zenoh hub port (127.0.0.1)")
+    s.add_argument("--api-key", default=None, help="default: HYREACH_API_KEY or a random one")
+    s.add_argument("--db", default="out/gateway/hyreach.db", help="job store (SQLite)")
+    s.add_argument("--backend", choices=("pybullet", "rigid-only"), default="pybullet")
+    s.add_argument("--planning", type=int, default=1, help="planning workers")
+    s.add_argument("--control", type=int, default=1, help="control workers")
+    s.add_argument("--perception", type=int, default=1, help="perception workers")
+    s.add_argument("--logs", default="out/serve", help="each process's log")
+    s.add_argument("--ready-timeout", type=float, default=180.0, help="s")
+    s.add_argument("--reach", default=None, metavar="TEXT", help="run this reach, print, stop")
+    add_reach_arguments(s)
+    s.set_defaults(func=cmd_serve)

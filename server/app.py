@@ -1,0 +1,149 @@
+"""The FastAPI app: `create_app(settings)`; its lifespan opens the store (recovering jobs a
+previous gateway left running), the zenoh session and the job manager."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+import zenoh
+from fastapi import Depends, FastAPI, Request, Response
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from fastapi.routing import APIRoute
+from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from server.deps import Gateway, require_key
+from server.events import EventBus
+from server.fleet import Fleet
+from server.limits import BodyLimit
+from server.metrics import Metrics
+from server.orchestrator import JobManager
+from server.routes import arms, events, health, reach
+from server.schemas import ErrorBody
+from server.settings import GatewaySettings
+from server.store import JobStore
+from workers.runtime.session import ZenohSettings, open_session
+
+log = logging.getLogger(__name__)
+VERSION = "0.1.0"
+
+
+def _zenoh_settings(s: GatewaySettings) -> ZenohSettings:
+    if s.embed_hub:  # the gateway is the hub the loopback peers connect to
+        return ZenohSettings(mode="router", connect=(), listen=(s.embed_hub,))
+    return s.zenoh
+
+
+def create_app(settings: GatewaySettings | None = None) -> FastAPI:
+    """The gateway app; settings from the environment when not given."""
+    cfg = settings or GatewaySettings()  # (api_key from the environment)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        store = JobStore(cfg.db_path)
+        session: zenoh.Session = open_session(_zenoh_settings(cfg))
+        fleet = Fleet(session)
+        metrics: Metrics = app.state.metrics
+        bus = EventBus(store, lambda ev: metrics.events.labels(ev.type).inc())
+        manager = JobManager(store, bus, fleet, cfg, metrics)
+        n = manager.recover()
+        if n:
+            log.warning("%d job(s) left running by a previous gateway are now FAILED", n)
+        app.state.gateway = Gateway(cfg, store, bus, fleet, manager, metrics)
+        try:
+            yield
+        finally:
+            await manager.shutdown()
+            fleet.close()
+            session.close()
+            store.close()
+
+    app = FastAPI(
+        title="HyReach gateway",
+        version=VERSION,
+        description="Reach objects named in plain words with a hybrid rigid-soft arm. Every "
+        "route but /healthz and /readyz needs the X-API-Key header (WebSocket: the header or "
+        "?api_key=).",
+        lifespan=lifespan,
+    )
+    app.state.metrics = Metrics()
+    keyed = [Depends(require_key)]
+    app.include_router(health.router)
+    unauthorized: dict[int | str, dict[str, Any]] = {
+        401: {"model": ErrorBody, "description": "missing or invalid API key"}
+    }
+    app.include_router(reach.router, dependencies=keyed, responses=unauthorized)
+    app.include_router(arms.router, dependencies=keyed, responses=unauthorized)
+    app.include_router(events.router)  # checks the key itself (WS close 1008)
+
+    @app.get(
+        "/metrics",
+        dependencies=keyed,
+        tags=["health"],
+        response_class=Response,
+        responses={200: {"content": {"text/plain": {}}}, **unauthorized},
+    )
+    async def metrics_route(request: Request) -> Response:
+        """Prometheus metrics."""
+        data = generate_latest(request.app.state.metrics.registry)
+        return Response(data, media_type=CONTENT_TYPE_LATEST)
+
+    @app.exception_handler(RequestValidationError)
+    async def bad_input(request: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = [
+            {"loc": list(e.get("loc", ())), "msg": str(e.get("msg", "")), "type": e.get("type")}
+            for e in exc.errors()
+        ]
+        return JSONResponse({"detail": errors}, status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        headers = dict(exc.headers or {})
+        if exc.status_code == 405:  # Allow: every method of every route on this path
+            methods: set[str] = set()
+            for route in request.app.routes:
+                match, _ = route.matches({**request.scope, "method": "GET"})
+                if match != Match.NONE and isinstance(route, APIRoute):
+                    methods |= route.methods or set()
+            headers["Allow"] = ", ".join(sorted(methods))
+        return JSONResponse({"detail": exc.detail}, exc.status_code, headers=headers)
+
+    app.add_middleware(Measure)
+    app.add_middleware(BodyLimit, max_bytes=cfg.max_body_bytes)
+    return app
+
+
+class Measure:
+    """Pure ASGI middleware: request count and latency per route template and status."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        t0 = time.perf_counter()
+        status = 500
+
+        async def tracked(msg: Message) -> None:
+            nonlocal status
+            if msg["type"] == "http.response.start":
+                status = msg["status"]
+            await send(msg)
+
+        try:
+            await self.app(scope, receive, tracked)
+        finally:
+            route = scope.get("route")
+            path = getattr(route, "path", "unmatched")
+            m: Metrics = scope["app"].state.metrics
+            m.requests.labels(scope["method"], path, str(status)).inc()
+            m.latency.labels(scope["method"], path).observe(time.perf_counter() - t0)

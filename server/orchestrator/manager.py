@@ -1,0 +1,216 @@
+"""The job manager: accepts reaches, runs one at a time per arm (others wait, a bounded
+queue), cancels, stops arms, and closes every job with one final event. No job outlives the
+job timeout; a gateway start turns jobs left running into FAILED("interrupted")."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import uuid
+from collections import Counter, defaultdict
+
+from hyreach.errors import HyReachError
+from hyreach.wire import pack
+from server.events import EventBus
+from server.fleet import Fleet
+from server.metrics import Metrics
+from server.orchestrator.context import ARM, CONTROL, JobContext, ReachFailedError
+from server.orchestrator.reach import run_reach
+from server.schemas import JobState, ReachRequest, ReachResult, StopReply
+from server.settings import GatewaySettings
+from server.store import INTERRUPTED, JobStore, StoredJob
+from workers.runtime.client import RemoteError, WorkerUnavailableError
+from workers.runtime.node import verb_key
+
+log = logging.getLogger(__name__)
+
+
+class QueueFullError(HyReachError):
+    """Too many reaches are waiting for this arm."""
+
+
+class IdempotencyConflictError(HyReachError):
+    """The idempotency key was used before with a different request."""
+
+
+class JobManager:
+    """Owns the running reach tasks; every method runs on the gateway's event loop."""
+
+    def __init__(
+        self,
+        store: JobStore,
+        bus: EventBus,
+        fleet: Fleet,
+        settings: GatewaySettings,
+        metrics: Metrics | None = None,
+    ) -> None:
+        self.store, self.bus, self.fleet, self.settings = store, bus, fleet, settings
+        self.metrics = metrics or Metrics()
+        self._tasks: dict[str, asyncio.Task[None]] = {}
+        self._contexts: dict[str, JobContext] = {}
+        self._why_cancelled: dict[str, str] = {}
+        self._arm_locks: defaultdict[str, asyncio.Lock] = defaultdict(asyncio.Lock)
+        self._waiting: Counter[str] = Counter()
+        self._active: dict[str, str] = {}  # arm id -> running job id
+
+    # ------------------------------------------------------------------------------- lifecycle
+
+    def recover(self) -> int:
+        """Close the jobs a previous gateway left unfinished: FAILED("interrupted")."""
+        jobs = self.store.unfinished()
+        for job in jobs:
+            self._finish(job.id, JobState.FAILED, INTERRUPTED, None)
+        return len(jobs)
+
+    async def shutdown(self) -> None:
+        """Cancel every job (they end FAILED "interrupted") and halt their arms."""
+        for job_id in list(self._tasks):
+            self._why_cancelled[job_id] = INTERRUPTED
+            await self._halt_arm(self.store.get(job_id).request.arm_id)  # type: ignore[union-attr]
+            self._tasks[job_id].cancel()
+        if self._tasks:
+            await asyncio.wait(list(self._tasks.values()), timeout=10)
+
+    # ---------------------------------------------------------------------------------- submit
+
+    def submit(self, request: ReachRequest) -> tuple[StoredJob, bool]:
+        """Store and start a reach; returns (job, created). An idempotency key seen before
+        returns that job (created False)."""
+        key = request.options.idempotency_key
+        if key is not None:
+            old = self.store.by_idempotency_key(key)
+            if old is not None:
+                if old.request != request:
+                    raise IdempotencyConflictError(
+                        f"idempotency key {key!r} was used for a different request (job {old.id})"
+                    )
+                return old, False
+        arm = request.arm_id
+        if self._waiting[arm] >= self.settings.max_queued_per_arm:
+            raise QueueFullError(
+                f"{self._waiting[arm]} reaches are already waiting for arm {arm}; retry later"
+            )
+        job_id = uuid.uuid4().hex
+        job = self.store.create(job_id, request)
+        self.bus.publish(job_id, "state", {"state": JobState.QUEUED.value})
+        self._waiting[arm] += 1
+        self.metrics.running.inc()
+        self._tasks[job_id] = asyncio.create_task(
+            self._run(job_id, request), name=f"reach-{job_id}"
+        )
+        return job, True
+
+    async def _run(self, job_id: str, request: ReachRequest) -> None:
+        arm = request.arm_id
+        ctx = JobContext(job_id, request, self.bus, self.store, self.fleet, self.settings.timeouts)
+        state, reason, result = JobState.FAILED, "", None
+        try:
+            try:
+                async with self._arm_locks[arm]:
+                    self._waiting[arm] -= 1
+                    self._active[arm] = job_id
+                    self._contexts[job_id] = ctx
+                    result = await asyncio.wait_for(run_reach(ctx), self.settings.timeouts.job)
+                state = JobState.DONE if result.reached else JobState.FAILED
+                reason = result.reason
+            finally:
+                if self._active.get(arm) == job_id:
+                    del self._active[arm]
+                else:
+                    self._waiting[arm] -= 1  # cancelled while waiting for the arm
+        except asyncio.CancelledError:
+            why = self._why_cancelled.pop(job_id, "cancelled")
+            state = JobState.FAILED if why == INTERRUPTED else JobState.CANCELLED
+            reason = why
+        except TimeoutError:
+            reason = f"timed out after {self.settings.timeouts.job:.0f} s"
+            await self._halt_arm(arm)
+        except ReachFailedError as exc:
+            reason = str(exc)
+        except WorkerUnavailableError as exc:
+            reason = f"worker unavailable: {exc}"
+        except RemoteError as exc:
+            reason = f"worker error: {exc}"
+        except HyReachError as exc:
+            reason = f"{type(exc).__name__}: {exc}"
+        except Exception as exc:  # a bug: the job still ends, with the reason
+            log.exception("reach %s crashed", job_id)
+            reason = f"internal error: {type(exc).__name__}: {exc}"
+        finally:
+            self._contexts.pop(job_id, None)
+            self._tasks.pop(job_id, None)
+        if result is None and ctx.timings:
+            result = ReachResult(reached=False, reason=reason, timings_s=dict(ctx.timings))
+        for stage, seconds in ctx.timings.items():
+            self.metrics.stage.labels(stage).observe(seconds)
+        self.metrics.running.dec()
+        self._finish(job_id, state, reason, result)
+
+    def _finish(
+        self, job_id: str, state: JobState, reason: str, result: ReachResult | None
+    ) -> None:
+        self.store.set_state(job_id, state, reason, result)
+        self.metrics.jobs.labels(state.value).inc()
+        self.bus.publish(job_id, "state", {"state": state.value, "reason": reason})
+        self.bus.publish(
+            job_id,
+            "final",
+            {
+                "state": state.value,
+                "reason": reason,
+                "result": None if result is None else result.model_dump(mode="json"),
+            },
+        )
+
+    # ------------------------------------------------------------------------- cancel and stop
+
+    async def cancel(self, job_id: str, why: str = "cancelled by operator") -> StoredJob | None:
+        """Cancel a queued or running job: its arm's motion is halted at the next control
+        step; waits (briefly) until the job has its final state."""
+        job = self.store.get(job_id)
+        if job is None or job.state.terminal or job_id not in self._tasks:
+            return job
+        task = self._tasks[job_id]
+        self._why_cancelled[job_id] = why
+        if self._active.get(job.request.arm_id) == job_id:
+            await self._halt_arm(job.request.arm_id)
+        task.cancel()
+        await asyncio.wait({task}, timeout=5.0)
+        return self.store.get(job_id)
+
+    async def stop_arm(self, arm_id: str) -> StopReply:
+        """Halt `arm_id` now: control workers stop executing on it, the arm stops its motion,
+        and the reach running on it ends CANCELLED ("arm stopped")."""
+        job_id = self._active.get(arm_id)
+        n, arm_ok = await self._halt_arm(arm_id)
+        if job_id is not None and job_id in self._tasks:
+            self._why_cancelled[job_id] = "arm stopped by operator"
+            task = self._tasks[job_id]
+            task.cancel()
+            await asyncio.wait({task}, timeout=5.0)
+        return StopReply(
+            arm_id=arm_id, job_id=job_id, control_workers_stopped=n, arm_stopped=arm_ok
+        )
+
+    async def _halt_arm(self, arm_id: str) -> tuple[int, bool]:
+        """Every live control worker stops executing on `arm_id`, then the arm stops; returns
+        (control workers that answered, whether the arm answered)."""
+        controls = self.fleet.live(CONTROL)[CONTROL]
+        asks = [(verb_key(CONTROL, w, "stop"), pack("stop", {"arm_id": arm_id})) for w in controls]
+        answers = await asyncio.gather(*(asyncio.to_thread(self._ask, k, p) for k, p in asks))
+        arm_ok = False
+        if self.fleet.is_live(ARM, arm_id):
+            arm_ok = await asyncio.to_thread(
+                self._ask, verb_key(ARM, arm_id, "stop"), pack("stop", {})
+            )
+        return sum(answers), arm_ok
+
+    def _ask(self, key: str, payload: bytes, timeout: float = 3.0) -> bool:
+        for r in self.fleet.session.get(key, payload=payload, timeout=timeout):
+            if r.ok is not None:
+                return True
+        return False
+
+    def running(self) -> dict[str, str]:
+        """Arm id -> the job running on it."""
+        return dict(self._active)

@@ -1,0 +1,100 @@
+"""PLANNING: the detection's candidates (stand-off first, then touch) sent to a planning
+worker with the job's method, tau and budget; on failure the other candidate set, then
+replans with a new seed and a larger budget, a bounded number of times.
+
+A plan whose goal configuration lies outside the range the learned controller was trained on
+(`workers.control.sweep`) may not be reachable in closed loop; such a plan is kept only when
+no attempt gives one inside it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hyreach.goals import GoalCandidate
+from hyreach.occupancy import OccupancyGrid
+from hyreach.se3 import Array
+from server.orchestrator.context import PLANNING, JobContext, ReachFailedError
+from server.schemas import JobState
+from workers.control.sweep import SweepSpec
+from workers.perception.messages import DetectionReply
+from workers.planning.messages import decode_reply, encode_request
+from workers.planning.problem import Plan, PlannerSettings, PlanningError
+
+RANGE_SLACK = 0.05  # rad (kPa for pressures: the range is 0..100 either way)
+
+
+def controller_range() -> tuple[Array, Array]:
+    """(9,) lower and upper actuations of the controller's training sweep."""
+    lo, hi = SweepSpec().bounds()
+    return lo - RANGE_SLACK, hi + RANGE_SLACK
+
+
+def within_range(q: Array) -> bool:
+    lo, hi = controller_range()
+    return bool(np.all((q >= lo) & (q <= hi)))
+
+
+async def plan_reach(
+    ctx: JobContext, grid: OccupancyGrid, start: Array, detection: DetectionReply
+) -> tuple[Plan, GoalCandidate]:
+    """The plan to execute and the candidate it reaches; raises `ReachFailedError` when every
+    attempt fails."""
+    ctx.enter(JobState.PLANNING)
+    opts = ctx.request.options
+    sets = [
+        (n, c) for n, c in (("standoff", detection.candidates), ("touch", detection.touch)) if c
+    ]
+    fallback: tuple[Plan, GoalCandidate] | None = None
+    reasons: list[str] = []
+    for attempt in range(opts.plan_attempts):
+        for name, cands in sets:
+            settings = PlannerSettings(
+                method=opts.method,
+                tau=opts.tau,
+                time_budget=min(120.0, opts.time_budget * (1 + attempt)),
+                seed=attempt,
+            )
+            payload = encode_request(grid, start, list(cands), settings)
+            timeout = settings.time_budget + ctx.timeouts.plan_margin
+            with ctx.timed("planning"):
+                data = await ctx.call(PLANNING, "plan", payload, timeout)
+            try:
+                plan = decode_reply(data)
+            except PlanningError as exc:
+                reasons.append(exc.reason)
+                ctx.emit(
+                    "plan_failed",
+                    attempt=attempt,
+                    candidates=name,
+                    reason=exc.reason,
+                    message=str(exc),
+                )
+                if exc.reason == "start_infeasible":
+                    raise ReachFailedError(
+                        f"no plan: the start is infeasible in the grid ({exc})"
+                    ) from None
+                continue
+            cand = cands[plan.goal_index]
+            in_range = within_range(plan.waypoints[-1])
+            ctx.emit(
+                "plan",
+                attempt=attempt,
+                candidates=name,
+                goal_index=plan.goal_index,
+                goal=cand.model_dump(),
+                cost=plan.cost,
+                waypoints=plan.n_waypoints,
+                tip_positions_m=plan.tip_poses[:, :3, 3].round(4),
+                rigid_hits=int(plan.rigid_hits.sum()),
+                soft_hits_max=int(plan.soft_hits.max(initial=0)),
+                within_controller_range=in_range,
+                timings=plan.timings,
+            )
+            if in_range:
+                return plan, cand
+            fallback = fallback or (plan, cand)
+    if fallback is not None:
+        return fallback
+    raise ReachFailedError(
+        f"no plan after {len(reasons)} attempts ({', '.join(sorted(set(reasons)))})"
+    )

@@ -1,0 +1,75 @@
+"""One reach, start to end: the DESIGN.md state machine over the stages. Returns the
+`ReachResult`; raises `ReachFailedError` (or a worker error) to end FAILED."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from server.orchestrator.context import ARM, ArmLink, JobContext, ReachFailedError
+from server.orchestrator.executing import execute
+from server.orchestrator.pictures import path_picture
+from server.orchestrator.planning import plan_reach
+from server.orchestrator.sensing import Scene, find_goal
+from server.schemas import ReachResult
+
+SUCCESS_TOLERANCE_M = 0.02  # sensed tip to the final waypoint, for DONE
+
+
+async def run_reach(ctx: JobContext) -> ReachResult:
+    req = ctx.request
+    if not ctx.fleet.is_live(ARM, req.arm_id):
+        raise ReachFailedError(
+            f"arm {req.arm_id!r} is not live (no token hyreach/workers/arm/{req.arm_id})"
+        )
+    t0 = time.perf_counter()
+    arm = ArmLink(ctx)
+    try:
+        if req.scene is not None:
+            with ctx.timed("reset"):
+                pose = await arm.run("reset", req.scene, req.seed)
+            ctx.emit("arm_reset", scene=req.scene, seed=req.seed, tip_position_m=pose.position)
+        js = await arm.run("joint_state")
+        scene = Scene(home=np.r_[js.positions, js.pressures].astype(float))
+        detection = await find_goal(ctx, arm, scene)
+        assert scene.grid is not None and detection.target is not None
+        plan, _ = await plan_reach(ctx, scene.grid, scene.home, detection)
+        path = plan.tip_poses[1:] if len(plan.tip_poses) > 1 else plan.tip_poses
+        run = await execute(ctx, arm, path)
+        pose = await arm.run("read_pose")
+        p_tip = np.asarray(pose.position, float)
+        target = np.asarray(detection.target.position, float)
+        tip_error = float(np.linalg.norm(p_tip - path[-1][:3, 3]))
+        executed = np.array([path[i][:3, 3] for i in sorted(run.waypoints)] + [p_tip], dtype=float)
+        picture = path_picture(
+            scene.grid, plan.tip_poses[:, :3, 3], executed, target, detection.target.radius
+        )
+        ctx.store.put_artifact(ctx.job_id, "path.png", "image/png", picture)
+        ctx.emit("artifact", name="path.png", artifact=f"/reach/{ctx.job_id}/artifacts/path.png")
+        ctx.timings["total"] = round(time.perf_counter() - t0, 4)
+        reached = tip_error <= SUCCESS_TOLERANCE_M and not run.stopped
+        reason = (
+            ""
+            if reached
+            else ("stopped" if run.stopped else f"tip ended {tip_error * 100:.1f} cm from the goal")
+        )
+        return ReachResult(
+            reached=reached,
+            reason=reason,
+            tip_error_m=tip_error,
+            target_distance_m=max(
+                0.0, float(np.linalg.norm(p_tip - target)) - detection.target.radius
+            ),
+            tip_position_m=tuple(p_tip.round(5)),
+            target_position_m=tuple(target.round(5)),
+            views=len(scene.views),
+            plan_cost=plan.cost,
+            waypoints=len(path),
+            timings_s=dict(ctx.timings),
+        )
+    finally:
+        arm.close()
+
+
+__all__ = ["ReachFailedError", "run_reach"]

@@ -1,0 +1,143 @@
+"""EXPLORING, RECONSTRUCTING and DETECTING: viewpoints from perception, the arm moved there
+and photographed, the views reconstructed into a grid, the goal found in them; more
+(next-best) views while the goal is not found, for a bounded number of rounds."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hyreach.occupancy import OccupancyGrid
+from hyreach.se3 import Array
+from hyreach.state import CameraView
+from server.orchestrator.context import PERCEPTION, ArmLink, JobContext, ReachFailedError
+from server.orchestrator.pictures import png
+from server.schemas import JobState
+from workers.perception.cloud import PointCloud
+from workers.perception.messages import (
+    MAX_VIEWS,
+    DetectionReply,
+    decode_detection,
+    decode_reconstruction,
+    decode_viewpoints,
+    encode_detect_request,
+    encode_reconstruct_request,
+    encode_viewpoints_request,
+)
+
+
+@dataclass
+class Scene:
+    """What the robot has learned about the scene so far."""
+
+    home: Array  # (9,) actuations the job started from (rad, kPa)
+    views: list[CameraView] = field(default_factory=list)
+    visited: list[Array] = field(default_factory=list)  # (9,) where each view was taken
+    cloud: PointCloud | None = None
+    grid: OccupancyGrid | None = None
+
+
+async def explore(
+    ctx: JobContext,
+    arm: ArmLink,
+    scene: Scene,
+    count: int,
+    round_: int = 0,
+    hint: tuple[float, float, float] | None = None,
+) -> None:
+    """EXPLORING: ask perception for `count` viewpoints (next-best views once a grid exists),
+    visit each, capture, and return to home."""
+    ctx.enter(JobState.EXPLORING, round=round_)
+    count = min(count, MAX_VIEWS - len(scene.views))
+    if count <= 0:
+        return
+    with ctx.timed("viewpoints"):
+        payload = encode_viewpoints_request(
+            scene.home,
+            count,
+            grid=scene.grid,
+            visited=np.array(scene.visited) if scene.visited else None,
+            target_hint=None if hint is None else np.asarray(hint),
+        )
+        acts, rep = decode_viewpoints(
+            await ctx.call(PERCEPTION, "viewpoints", payload, ctx.timeouts.viewpoints)
+        )
+    ctx.emit("viewpoints", count=len(acts), coverage=rep.coverage, next_best=scene.grid is not None)
+    with ctx.timed("exploring"):
+        for u in acts[:count]:
+            report = await arm.run("actuate", np.asarray(u, float))
+            view: CameraView = await arm.run("capture")
+            index = len(scene.views)
+            scene.views.append(view)
+            scene.visited.append(np.asarray(report.applied, float))
+            name = f"view_{index:02d}.png"
+            ctx.store.put_artifact(ctx.job_id, name, "image/png", png(view.rgb))
+            ctx.emit(
+                "view",
+                index=index,
+                camera_position_m=view.T_world_cam[:3, 3],
+                clipped=bool(np.any(report.clipped)),
+                settled=report.settled,
+                artifact=f"/reach/{ctx.job_id}/artifacts/{name}",
+            )
+        await arm.run("actuate", scene.home)
+
+
+async def reconstruct(ctx: JobContext, scene: Scene) -> None:
+    """RECONSTRUCTING: every view so far -> point cloud and occupancy grid."""
+    ctx.enter(JobState.RECONSTRUCTING, views=len(scene.views))
+    with ctx.timed("reconstructing"):
+        data = await ctx.call(
+            PERCEPTION,
+            "reconstruct",
+            encode_reconstruct_request(scene.views, visited=np.array(scene.visited)),
+            ctx.timeouts.reconstruct,
+        )
+        scene.cloud, scene.grid, rep = decode_reconstruction(data)
+    ctx.emit(
+        "reconstruction",
+        n_points=rep.n_points,
+        counts=rep.counts,
+        grid_shape=list(scene.grid.states.shape),
+        grid_voxel_m=rep.grid_voxel,
+        timings=rep.timings,
+    )
+
+
+async def detect(ctx: JobContext, scene: Scene) -> DetectionReply:
+    """DETECTING: the goal text in the views, located with the cloud and grid."""
+    assert scene.cloud is not None and scene.grid is not None
+    ctx.enter(JobState.DETECTING)
+    with ctx.timed("detecting"):
+        payload = encode_detect_request(ctx.request.goal, scene.views, scene.cloud, scene.grid)
+        rep = decode_detection(await ctx.call(PERCEPTION, "detect", payload, ctx.timeouts.detect))
+    ctx.emit(
+        "detection",
+        found=rep.found,
+        label=rep.label,
+        target=None if rep.target is None else rep.target.model_dump(),
+        candidates=len(rep.candidates),
+        touch=len(rep.touch),
+        detections=[d.model_dump() for d in rep.detections[:16]],
+        timings=rep.timings,
+    )
+    return rep
+
+
+async def find_goal(ctx: JobContext, arm: ArmLink, scene: Scene) -> DetectionReply:
+    """Explore, reconstruct and detect until the goal is found, with at most
+    `explore_rounds` extra rounds of next-best views; then FAILED "goal not found"."""
+    opts = ctx.request.options
+    await explore(ctx, arm, scene, opts.views)
+    for round_ in range(opts.explore_rounds + 1):
+        await reconstruct(ctx, scene)
+        rep = await detect(ctx, scene)
+        if rep.found and (rep.candidates or rep.touch):
+            return rep
+        if round_ == opts.explore_rounds or len(scene.views) >= MAX_VIEWS:
+            break
+        await explore(ctx, arm, scene, opts.extra_views, round_ + 1, rep.hint)
+    raise ReachFailedError(
+        f"goal not found: {ctx.request.goal!r} was not seen in {len(scene.views)} views"
+    )

@@ -1,0 +1,84 @@
+"""WS /reach/{id}/events?after=N: the job's events after N from the store, then live ones,
+each once, in order; the stream closes (1000) after the `final` event. Without the key the
+socket closes with 1008 (policy violation); an unknown job closes with 4404."""
+
+from __future__ import annotations
+
+import asyncio
+import re
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from starlette.websockets import WebSocketState
+
+from server.deps import Gateway, key_ok, ws_key
+from server.schemas import ReachEvent
+
+router = APIRouter(tags=["reach"])
+_JOB = re.compile(r"^[0-9a-f]{32}$")
+POLICY_VIOLATION, NOT_FOUND, BAD_REQUEST = 1008, 4404, 4400
+
+
+@router.websocket("/reach/{job_id}/events")
+async def events(websocket: WebSocket, job_id: str) -> None:
+    gw: Gateway = websocket.app.state.gateway
+    await websocket.accept()
+    if not key_ok(gw.settings, ws_key(websocket)):
+        await websocket.close(POLICY_VIOLATION, "missing or invalid API key")
+        return
+    try:
+        after = int(websocket.query_params.get("after", "0"))
+    except ValueError:
+        after = -1
+    if after < 0 or not _JOB.match(job_id):
+        await websocket.close(BAD_REQUEST, "after must be an integer >= 0 and the id 32 hex digits")
+        return
+    if gw.store.get(job_id) is None:
+        await websocket.close(NOT_FOUND, f"no job {job_id}")
+        return
+    gw.metrics.websockets.inc()
+    try:
+        await _stream(gw, websocket, job_id, after)
+    except WebSocketDisconnect:
+        pass
+    finally:
+        gw.metrics.websockets.dec()
+
+
+async def _stream(gw: Gateway, ws: WebSocket, job_id: str, after: int) -> None:
+    with gw.bus.subscribe(job_id) as queue:  # subscribe first: nothing falls between
+        last = after
+
+        async def send(ev: ReachEvent) -> bool:
+            nonlocal last
+            if ev.seq <= last:
+                return False
+            await ws.send_text(ev.model_dump_json())
+            last = ev.seq
+            return ev.type == "final"
+
+        for ev in gw.store.events(job_id, after):
+            if await send(ev):
+                await ws.close(1000)
+                return
+        closed = asyncio.ensure_future(_until_closed(ws))
+        try:
+            while True:
+                getter = asyncio.ensure_future(queue.get())
+                done, _ = await asyncio.wait({getter, closed}, return_when=asyncio.FIRST_COMPLETED)
+                if closed in done:
+                    getter.cancel()
+                    return
+                if await send(getter.result()):
+                    break
+        finally:
+            closed.cancel()
+        if ws.client_state == WebSocketState.CONNECTED:
+            await ws.close(1000)
+
+
+async def _until_closed(ws: WebSocket) -> None:
+    """Returns when the client closes (anything it sends is ignored)."""
+    while True:
+        msg = await ws.receive()
+        if msg["type"] == "websocket.disconnect":
+            return

@@ -1,0 +1,99 @@
+"""/reach: submit, read, page, cancel, and the run's pictures."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException, Path, Query, Response
+
+from server.deps import GatewayDep, job_view
+from server.orchestrator import IdempotencyConflictError, QueueFullError
+from server.schemas import ErrorBody, JobPage, JobState, ReachJob, ReachRequest
+
+router = APIRouter(prefix="/reach", tags=["reach"])
+JobId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$", description="job id")]
+ERRORS: dict[int | str, dict[str, Any]] = {401: {"model": ErrorBody}, 404: {"model": ErrorBody}}
+
+
+@router.post(
+    "",
+    status_code=202,
+    response_model=ReachJob,
+    responses={
+        200: {"model": ReachJob, "description": "the job of a known idempotency key"},
+        400: {"model": ErrorBody, "description": "the body is not JSON"},
+        409: {"model": ErrorBody},
+        413: {"model": ErrorBody, "description": "the body is over the limit"},
+        429: {"model": ErrorBody},
+        401: {"model": ErrorBody},
+    },
+)
+async def submit(body: ReachRequest, gw: GatewayDep, response: Response) -> ReachJob:
+    """Accept a reach; it runs in the background. Follow it at `url` or `events_url`."""
+    try:
+        job, created = gw.manager.submit(body)
+    except IdempotencyConflictError as exc:
+        raise HTTPException(409, str(exc)) from None
+    except QueueFullError as exc:
+        raise HTTPException(429, str(exc)) from None
+    if created:
+        gw.metrics.submitted.inc()
+    else:
+        response.status_code = 200
+    view = job_view(job)
+    response.headers["Location"] = view.url
+    return view
+
+
+@router.get("", response_model=JobPage, responses={401: {"model": ErrorBody}})
+async def page(
+    gw: GatewayDep,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+    limit: Annotated[int, Query(ge=1, le=200)] = 50,
+    state: JobState | None = None,
+) -> JobPage:
+    """Jobs, newest first."""
+    jobs, total = gw.store.page(offset, limit, state)
+    return JobPage(items=[job_view(j) for j in jobs], total=total, offset=offset, limit=limit)
+
+
+@router.get("/{job_id}", response_model=ReachJob, responses=ERRORS)
+async def get_job(job_id: JobId, gw: GatewayDep) -> ReachJob:
+    job = gw.store.get(job_id)
+    if job is None:
+        raise HTTPException(404, f"no job {job_id}")
+    return job_view(job)
+
+
+@router.delete("/{job_id}", response_model=ReachJob, responses=ERRORS)
+async def cancel(job_id: JobId, gw: GatewayDep) -> ReachJob:
+    """Cancel a job: motion halts at the next control step; the job ends CANCELLED. A job
+    already ended is returned as it is."""
+    job = await gw.manager.cancel(job_id)
+    if job is None:
+        raise HTTPException(404, f"no job {job_id}")
+    return job_view(job)
+
+
+@router.get("/{job_id}/artifacts", response_model=list[str], responses=ERRORS)
+async def artifacts(job_id: JobId, gw: GatewayDep) -> list[str]:
+    """Names of the run's pictures (tip-camera views, the path picture)."""
+    if gw.store.get(job_id) is None:
+        raise HTTPException(404, f"no job {job_id}")
+    return gw.store.artifact_names(job_id)
+
+
+@router.get(
+    "/{job_id}/artifacts/{name}",
+    responses={**ERRORS, 200: {"content": {"image/png": {}}}},
+    response_class=Response,
+)
+async def artifact(
+    job_id: JobId,
+    name: Annotated[str, Path(pattern=r"^[A-Za-z0-9_\-]{1,64}\.png$")],
+    gw: GatewayDep,
+) -> Response:
+    got = gw.store.artifact(job_id, name)
+    if got is None:
+        raise HTTPException(404, f"no artifact {name} for job {job_id}")
+    return Response(got[1], media_type=got[0])

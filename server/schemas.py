@@ -1,0 +1,174 @@
+"""The gateway's schema families: `ReachRequest` in, `ReachJob` and `ReachEvent` out."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator
+
+ARM_ID = r"^[A-Za-z0-9_\-]{1,64}$"
+GOAL_TEXT = r"^[^\x00-\x1f\x7f]*[^\s\x00-\x1f\x7f][^\x00-\x1f\x7f]*$"
+
+
+def _integral(v: object) -> object:
+    """JSON numbers like 9.0 are integers too (the models are strict otherwise)."""
+    return int(v) if isinstance(v, float) and v.is_integer() else v
+
+
+Int = Annotated[int, BeforeValidator(_integral)]
+
+
+class JobState(StrEnum):
+    QUEUED = "QUEUED"
+    EXPLORING = "EXPLORING"
+    RECONSTRUCTING = "RECONSTRUCTING"
+    DETECTING = "DETECTING"
+    PLANNING = "PLANNING"
+    EXECUTING = "EXECUTING"
+    DONE = "DONE"
+    FAILED = "FAILED"
+    CANCELLED = "CANCELLED"
+
+    @property
+    def terminal(self) -> bool:
+        return self in (JobState.DONE, JobState.FAILED, JobState.CANCELLED)
+
+
+class ReachOptions(BaseModel):
+    """How to reach: the planner's method and tau, its time budget, exploration bounds."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
+
+    method: Literal["ours", "no-shape", "rigid-only"] = "ours"
+    tau: Int = Field(6, ge=0, le=50, description="soft backbone samples allowed in contact")
+    time_budget: float = Field(4.0, gt=0, le=120, description="planning budget per attempt, s")
+    views: Int = Field(13, ge=1, le=24, description="initial exploration viewpoints")
+    extra_views: Int = Field(6, ge=1, le=24, description="next-best views per extra round")
+    explore_rounds: Int = Field(2, ge=0, le=5, description="extra rounds when not found")
+    plan_attempts: Int = Field(3, ge=1, le=8, description="planning attempts (replans)")
+    idempotency_key: str | None = Field(None, min_length=1, max_length=128)
+
+
+class ReachRequest(BaseModel):
+    """A reach: the goal in plain words on arm `arm_id`. `scene` (simulated arms only) resets
+    the arm into a built-in scene first, randomised by `seed`."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
+
+    goal: str = Field(min_length=1, max_length=200, pattern=GOAL_TEXT, examples=["the red apple"])
+    arm_id: str = Field("arm0", pattern=ARM_ID)
+    scene: str | None = Field(None, pattern=r"^[A-Za-z0-9_\-]{1,64}$")
+    seed: Int = Field(0, ge=0, le=2**31 - 1)
+    options: ReachOptions = Field(default_factory=ReachOptions)
+
+    @field_validator("goal")
+    @classmethod
+    def _text(cls, v: str) -> str:
+        if any(0xD800 <= ord(c) <= 0xDFFF for c in v):
+            raise ValueError("the goal text contains unpaired surrogates")
+        return v.strip()
+
+
+class ReachResult(BaseModel):
+    """The outcome the final event carries. Errors are from the tip pose sensor and the
+    perceived target (what the robot knows); SR flags need the simulator's truth and are left
+    to the evaluation harness (None here)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    reached: bool
+    reason: str = ""
+    tip_error_m: float | None = Field(None, description="sensed tip to the final waypoint")
+    target_distance_m: float | None = Field(
+        None, description="sensed tip to the perceived target's surface"
+    )
+    tip_position_m: tuple[float, float, float] | None = None
+    target_position_m: tuple[float, float, float] | None = None
+    views: int = 0
+    plan_cost: float | None = None
+    waypoints: int = 0
+    sr_2cm: bool | None = None
+    sr_touch: bool | None = None
+    timings_s: dict[str, float] = Field(default_factory=dict)
+
+
+class ReachJob(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    id: str
+    state: JobState
+    request: ReachRequest
+    created: float
+    updated: float
+    reason: str = ""
+    result: ReachResult | None = None
+    last_seq: int = 0
+    url: str = Field(description="this job's path")
+    events_url: str = Field(description="its WebSocket event stream")
+
+
+class JobPage(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    items: list[ReachJob]
+    total: int
+    offset: int
+    limit: int
+
+
+EventType = Literal[
+    "state",
+    "arm_reset",
+    "viewpoints",
+    "view",
+    "reconstruction",
+    "detection",
+    "plan",
+    "plan_failed",
+    "waypoint",
+    "execution",
+    "worker_failover",
+    "artifact",
+    "final",
+]
+
+
+class ReachEvent(BaseModel):
+    """One event of a job: `seq` counts from 1 per job, gap-free, in the order written."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    job_id: str
+    seq: int
+    time: float
+    type: EventType
+    data: dict[str, Any] = Field(default_factory=dict)
+
+
+class WorkersReply(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    workers: dict[str, list[str]] = Field(description="kind -> live worker ids")
+
+
+class StopReply(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    arm_id: str
+    job_id: str | None = None
+    control_workers_stopped: int = 0
+    arm_stopped: bool = False
+
+
+class Health(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    status: Literal["ok", "not_ready"]
+    checks: dict[str, bool] = Field(default_factory=dict)
+
+
+class ErrorBody(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    detail: str

@@ -1,0 +1,173 @@
+"""The embedded deployment: a zenoh hub, the gateway (uvicorn) and workers, each its own
+process, peers on loopback. `Stack` starts them, waits until the gateway sees every worker,
+and stops them all (SIGINT, then SIGKILL after a grace period)."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from hyreach.errors import HyReachError
+
+KINDS = ("perception", "planning", "control", "arm")
+
+
+class StackError(HyReachError):
+    """A process of the stack failed to start or the stack did not become ready in time."""
+
+
+class StackSpec(BaseModel):
+    """What to run. Ports and endpoints are on 127.0.0.1."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    hub_port: int = Field(7447, ge=1, le=65535)
+    http_port: int = Field(8000, ge=1, le=65535)
+    api_key: str = Field(min_length=8)
+    db_path: Path = Path("out/gateway/hyreach.db")
+    scene: str = "clutter"
+    backend: str = "pybullet"
+    arm_id: str = "arm0"
+    perception: int = Field(1, ge=0, description="0: none started (bring your own)")
+    planning: int = Field(1, ge=0)
+    control: int = Field(1, ge=0)
+    log_dir: Path = Path("out/serve")
+
+    @property
+    def endpoint(self) -> str:
+        return f"tcp/127.0.0.1:{self.hub_port}"
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.http_port}"
+
+
+@dataclass
+class Process:
+    name: str
+    popen: subprocess.Popen[bytes]
+    log: Path
+
+
+@dataclass
+class Stack:
+    spec: StackSpec
+    procs: list[Process] = field(default_factory=list)
+
+    def _spawn(self, name: str, args: list[str], env: dict[str, str] | None = None) -> Process:
+        self.spec.log_dir.mkdir(parents=True, exist_ok=True)
+        log = self.spec.log_dir / f"{name}.log"
+        out = log.open("wb")
+        popen = subprocess.Popen(
+            [sys.executable, *args],
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env={**os.environ, **(env or {})},
+            start_new_session=True,  # Ctrl-C reaches the supervisor, which stops each child
+        )
+        out.close()
+        p = Process(name, popen, log)
+        self.procs.append(p)
+        return p
+
+    def worker_args(self, kind: str, wid: str) -> list[str]:
+        args = [
+            "-m",
+            "clients.cli.main",
+            "worker",
+            kind,
+            "--id",
+            wid,
+            "--connect",
+            self.spec.endpoint,
+        ]
+        if kind == "arm":
+            args += ["--backend", self.spec.backend, "--scene", self.spec.scene]
+        return args
+
+    def start_worker(self, kind: str, wid: str) -> Process:
+        return self._spawn(f"{kind}-{wid}", self.worker_args(kind, wid))
+
+    def start(self) -> Stack:
+        s = self.spec
+        self._spawn("hub", ["-m", "clients.cli.main", "zenoh-hub", "--listen", s.endpoint])
+        time.sleep(0.3)
+        env = {
+            "HYREACH_API_KEY": s.api_key,
+            "HYREACH_DB_PATH": str(s.db_path),
+            "HYREACH_ZENOH__CONNECT": json.dumps([s.endpoint]),
+        }
+        self._spawn("gateway", ["-m", "server", "--port", str(s.http_port)], env)
+        self.start_worker("arm", s.arm_id)
+        for kind, n in (
+            ("perception", s.perception),
+            ("planning", s.planning),
+            ("control", s.control),
+        ):
+            for i in range(n):
+                self.start_worker(kind, f"{kind[0]}{i + 1}")
+        return self
+
+    def expected(self) -> dict[str, int]:
+        s = self.spec
+        return {"arm": 1, "perception": s.perception, "planning": s.planning, "control": s.control}
+
+    def wait_ready(self, timeout: float = 120.0) -> dict[str, list[str]]:
+        """Block until GET /workers lists every started worker; raises `StackError` naming
+        the process that died or what is still missing."""
+        t0 = time.time()
+        missing: dict[str, int] = self.expected()
+        while time.time() - t0 < timeout:
+            for p in self.procs:
+                if p.popen.poll() is not None:
+                    tail = p.log.read_text(errors="replace")[-2000:]
+                    raise StackError(f"{p.name} exited with {p.popen.returncode}:\n{tail}")
+            try:
+                req = urllib.request.Request(
+                    f"{self.spec.url}/workers", headers={"X-API-Key": self.spec.api_key}
+                )
+                with urllib.request.urlopen(req, timeout=2) as r:
+                    live = json.loads(r.read())["workers"]
+                missing = {k: n for k, n in self.expected().items() if len(live.get(k, [])) < n}
+                if not missing:
+                    return dict(live)
+            except OSError:
+                pass
+            time.sleep(0.25)
+        raise StackError(f"not ready after {timeout:.0f} s; still missing {missing}")
+
+    def stop(self, grace: float = 8.0) -> None:
+        """SIGINT every process (the gateway first, so running jobs end "interrupted" and
+        their arm is halted; the hub last), then SIGKILL what is left."""
+        order = sorted(self.procs, key=lambda p: (p.name != "gateway", p.name == "hub"))
+        for p in order:
+            if p.popen.poll() is None:
+                p.popen.send_signal(signal.SIGINT)
+                if p.name == "gateway":
+                    with contextlib.suppress(subprocess.TimeoutExpired):
+                        p.popen.wait(grace)
+        deadline = time.time() + grace
+        for p in order:
+            try:
+                p.popen.wait(max(0.1, deadline - time.time()))
+            except subprocess.TimeoutExpired:
+                p.popen.kill()
+                p.popen.wait(5)
+        self.procs.clear()
+
+    def __enter__(self) -> Stack:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

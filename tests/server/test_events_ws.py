@@ -1,0 +1,72 @@
+"""WS /reach/{id}/events: the key (close 1008 without it), replay after=N exactly, then live
+events after the replay, nothing lost and nothing twice, closing after `final`."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from server.schemas import ReachRequest
+from tests.server.conftest import HEADERS
+
+JOB = "e" * 32
+
+
+@pytest.fixture()
+def job(client: TestClient) -> str:
+    gw = client.app.state.gateway  # type: ignore[attr-defined]
+    gw.store.create(JOB, ReachRequest(goal="apple"))
+    for i in range(10):
+        gw.store.append_event(JOB, "view", {"index": i})
+    return JOB
+
+
+def test_no_key_closes_with_policy_violation(client: TestClient, job: str) -> None:
+    for url, headers in [
+        (f"/reach/{job}/events", {}),
+        (f"/reach/{job}/events", {"X-API-Key": "no"}),
+    ]:
+        with (
+            client.websocket_connect(url, headers=headers) as ws,
+            pytest.raises(WebSocketDisconnect) as err,
+        ):
+            ws.receive_json()
+        assert err.value.code == 1008
+
+
+def test_unknown_job_and_bad_after(client: TestClient, job: str) -> None:
+    with client.websocket_connect(f"/reach/{'f' * 32}/events", headers=HEADERS) as ws:
+        with pytest.raises(WebSocketDisconnect) as err:
+            ws.receive_json()
+        assert err.value.code == 4404
+    with client.websocket_connect(f"/reach/{job}/events?after=-3", headers=HEADERS) as ws:
+        with pytest.raises(WebSocketDisconnect) as err:
+            ws.receive_json()
+        assert err.value.code == 4400
+
+
+@pytest.mark.parametrize("after", [0, 1, 4, 9, 10])
+def test_replay_after_n_then_live(client: TestClient, job: str, after: int) -> None:
+    gw = client.app.state.gateway  # type: ignore[attr-defined]
+    key = {"api_key": HEADERS["X-API-Key"]}
+    with client.websocket_connect(
+        f"/reach/{job}/events?after={after}&api_key={key['api_key']}"
+    ) as ws:
+        replayed = [ws.receive_json() for _ in range(10 - after)]
+        assert [e["seq"] for e in replayed] == list(range(after + 1, 11))
+        # live events, published on the gateway's loop, follow without gap or repeat
+        for i in range(3):
+            client.portal.call(gw.bus.publish, job, "waypoint", {"index": i})  # type: ignore[union-attr]
+        client.portal.call(gw.bus.publish, job, "final", {"state": "DONE"})  # type: ignore[union-attr]
+        live = [ws.receive_json() for _ in range(4)]
+        assert [e["seq"] for e in live] == [11, 12, 13, 14]
+        assert live[-1]["type"] == "final"
+        with pytest.raises(WebSocketDisconnect) as err:
+            ws.receive_json()
+        assert err.value.code == 1000
+    # reconnecting after the final event replays only what is missing, then closes
+    with client.websocket_connect(f"/reach/{job}/events?after=12", headers=HEADERS) as ws:
+        assert [ws.receive_json()["seq"] for _ in range(2)] == [13, 14]
+        with pytest.raises(WebSocketDisconnect):
+            ws.receive_json()

@@ -1,0 +1,68 @@
+"""A synthetic scene with known geometry: a randomly textured plane seen by a grid of cameras,
+rendered exactly by a homography (no simulator)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from hyreach import DEFAULT_ARM
+from hyreach.se3 import Array
+from hyreach.state import CameraView
+
+PLANE_POINT = np.array([0.6, 0.0, 0.2])
+
+
+def plane_axes(tilt: float = 0.35) -> tuple[Array, Array, Array]:
+    """In-plane axes e1, e2 and normal n of the plane, tilted `tilt` rad about world z."""
+    n = np.array([-np.cos(tilt), -np.sin(tilt), 0.0])
+    e1 = np.array([-np.sin(tilt), np.cos(tilt), 0.0])
+    e2 = np.array([0.0, 0.0, 1.0])
+    return e1, e2, n
+
+
+def texture(size: int = 512, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    img = np.zeros((size, size, 3), np.float32)
+    for sigma in (1.5, 4.0, 12.0):
+        noise = rng.normal(0, 1, (size, size, 3)).astype(np.float32)
+        img += cv2.GaussianBlur(noise, (0, 0), sigma) * sigma
+    img = (img - img.min()) / (img.max() - img.min())
+    return (img * 255).astype(np.uint8)
+
+
+def camera_grid(cols: int = 4, rows: int = 3, spacing: float = 0.055) -> list[Array]:
+    """Camera poses (4, 4), OpenCV axes, around (0.2, 0, 0.25) looking at the plane point."""
+    poses = []
+    for r in range(rows):
+        for c in range(cols):
+            p = np.array(
+                [0.2, (c - (cols - 1) / 2) * spacing, 0.25 + (r - (rows - 1) / 2) * spacing]
+            )
+            z = PLANE_POINT - p
+            z /= np.linalg.norm(z)
+            x = np.cross(z, [0.0, 0.0, 1.0])
+            x /= np.linalg.norm(x)
+            y = np.cross(z, x)
+            T = np.eye(4)
+            T[:3, :3] = np.stack([x, y, z], axis=1)
+            T[:3, 3] = p
+            poses.append(T)
+    return poses
+
+
+def render_plane(T_world_cam: Array, tex: np.ndarray, extent: float = 1.0) -> CameraView:
+    """The view of the textured plane (extent x extent m, centred on PLANE_POINT)."""
+    cam = DEFAULT_ARM.camera
+    e1, e2, _ = plane_axes()
+    R, c = T_world_cam[:3, :3], T_world_cam[:3, 3]
+    s = extent / tex.shape[0]
+    A = np.array([[s, 0, -extent / 2], [0, s, -extent / 2], [0, 0, 1.0]])
+    H = cam.K @ R.T @ np.stack([e1, e2, PLANE_POINT - c], axis=1) @ A
+    rgb = cv2.warpPerspective(tex, H, (cam.width, cam.height), flags=cv2.INTER_LINEAR)
+    return CameraView(rgb=rgb, T_world_cam=T_world_cam, K=cam.K, stamp=0.0)
+
+
+def plane_distance(points: Array) -> Array:
+    _, _, n = plane_axes()
+    return np.abs((points - PLANE_POINT) @ n)

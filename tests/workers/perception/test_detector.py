@@ -1,0 +1,46 @@
+"""The detector on rendered images of every built-in scene."""
+
+import numpy as np
+import pytest
+
+from workers.perception.detection.detector import ColourShapeDetector
+from workers.perception.detection.renders import SCENES, scene_views
+
+
+@pytest.fixture(scope="module")
+def detector():
+    return ColourShapeDetector()
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_each_goal_object_is_found_where_it_is_in_view(scene, detector):
+    found = total = 0
+    for lv in scene_views(scene, seed=3, per_object=1, min_pixels=300):
+        for name, mask in lv.objects.items():
+            if mask.sum() < 300:
+                continue
+            total += 1
+            dets = detector.detect(lv.view.rgb, f"the {name}")
+            if dets and (dets[0].mask & mask).sum() >= 0.5 * dets[0].mask.sum():
+                found += 1
+    assert total >= 2
+    assert found >= total - 1, f"{scene}: found {found} of {total}"
+
+
+def test_nothing_is_reported_for_things_not_there(detector):
+    views = list(scene_views("open", seed=3, per_object=1))
+    for lv in views:
+        for query in ("the purple grape", "the giraffe", "a black ball", "the orange carrot"):
+            assert detector.detect(lv.view.rgb, query) == [], query
+
+
+def test_detections_are_well_formed(detector):
+    lv = next(iter(scene_views("open", seed=3, per_object=1)))
+    dets = detector.detect(lv.view.rgb, "the red apple")
+    for d in dets:
+        x0, y0, x1, y1 = d.box
+        assert 0 <= x0 < x1 <= 320 and 0 <= y0 < y1 <= 240
+        assert d.mask.shape == (240, 320) and 0.5 <= d.score <= 1.0
+        ys, xs = np.nonzero(d.mask)
+        assert xs.min() >= x0 and xs.max() < x1 and ys.min() >= y0 and ys.max() < y1
+    assert [d.score for d in dets] == sorted((d.score for d in dets), reverse=True)

@@ -1,0 +1,39 @@
+"""Goal finding on a real perception run: the target, its candidates, absent objects."""
+
+import numpy as np
+
+from workers.perception.goal import NEAR_STANDOFF, TOUCH_STANDOFF, find_goal
+
+
+def test_the_named_object_is_found_and_located(open_run):
+    run, truth = open_run
+    r = run.reply
+    assert r.found and r.target is not None
+    err = np.linalg.norm(np.asarray(r.target.position) - truth["red apple"])
+    assert err < 0.02
+    assert r.target.n_views >= 3 and 0 < r.target.confidence <= 1
+    assert 1 <= len(r.candidates) <= 4 and len(r.touch) == len(r.candidates)
+    c = np.asarray(r.target.position)
+    for near, touch in zip(r.candidates, r.touch, strict=True):
+        assert np.isclose(
+            np.linalg.norm(np.asarray(near.position) - c), r.target.radius + NEAR_STANDOFF
+        )
+        assert np.isclose(
+            np.linalg.norm(np.asarray(touch.position) - c), r.target.radius + TOUCH_STANDOFF
+        )
+
+
+def test_other_objects_in_the_same_views(open_run):
+    run, truth = open_run
+    for query, name in (("the blue cup", "blue mug"), ("banana", "yellow banana")):
+        reply, _ = find_goal(query, run.views, run.cloud, run.grid)
+        assert reply.found, query
+        err = np.linalg.norm(np.asarray(reply.target.position) - truth[name])
+        assert err < 0.04, (query, err)
+
+
+def test_an_absent_object_yields_no_target(open_run):
+    run, _ = open_run
+    for query in ("the purple grape", "the giraffe", "a blue apple", "the red mug"):
+        reply, _ = find_goal(query, run.views, run.cloud, run.grid)
+        assert not reply.found and reply.target is None and not reply.candidates, query

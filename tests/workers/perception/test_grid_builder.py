@@ -1,0 +1,88 @@
+"""Cloud -> occupancy grid: occupied surfaces, free space carved along rays, the arm's body, and
+batched lookups against a brute-force reference."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hyreach import DEFAULT_ARM
+from hyreach.backbone import backbone_points
+from hyreach.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from workers.perception.cloud import PointCloud
+from workers.perception.grid_builder import GridSettings, build_grid
+
+from .synthetic import PLANE_POINT, camera_grid, plane_axes, render_plane, texture
+
+HOME = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0, 0, 0, 0])
+
+
+def plane_cloud(n: int = 20000, seed: int = 0) -> PointCloud:
+    rng = np.random.default_rng(seed)
+    e1, e2, _ = plane_axes()
+    a, b = rng.uniform(-0.25, 0.25, (2, n))
+    pts = PLANE_POINT + a[:, None] * e1 + b[:, None] * e2
+    return PointCloud(pts, np.full((n, 3), 128, np.uint8), np.ones(n, np.float32))
+
+
+def test_surfaces_free_space_and_unknown():
+    tex = texture()
+    views = [render_plane(T, tex) for T in camera_grid()]
+    grid = build_grid(plane_cloud(), views, GridSettings(unseen_free=False))
+    _, _, n = plane_axes()
+    near = PLANE_POINT + np.stack(np.meshgrid(*[[-0.01, 0, 0.01]] * 3), -1).reshape(-1, 3)
+    assert (grid.lookup(near) == OCCUPIED).any()  # the plane is a one-voxel sheet
+    # between the cameras and the plane: free; behind the plane: never observed
+    cam = views[5].T_world_cam[:3, 3]
+    mid = cam + 0.5 * (PLANE_POINT - cam)
+    assert grid.lookup(mid[None])[0] == FREE
+    behind = PLANE_POINT - 0.08 * n
+    assert grid.lookup(behind[None])[0] == UNKNOWN
+    c = grid.counts()
+    assert c["free"] > 1000 and c["occupied"] > 500
+
+
+def test_an_empty_cloud_carves_nothing():
+    tex = texture()
+    views = [render_plane(T, tex) for T in camera_grid(2, 1)]
+    grid = build_grid(PointCloud.empty(), views, GridSettings(unseen_free=False))
+    assert grid.counts()["free"] == 0 and grid.counts()["occupied"] == 0
+
+
+def test_only_what_no_camera_could_see_is_assumed_free():
+    tex = texture()
+    views = [render_plane(T, tex) for T in camera_grid(2, 1)]
+    grid = build_grid(PointCloud.empty(), views, GridSettings(unseen_free=True))
+    cam = views[0].T_world_cam
+    ahead = cam[:3, 3] + 0.3 * cam[:3, 2]  # in view, nothing reconstructed: unknown
+    behind = cam[:3, 3] - 0.3 * cam[:3, 2]  # no camera looks there: free
+    assert grid.lookup(np.stack([ahead, behind])).tolist() == [UNKNOWN, FREE]
+
+
+def test_the_arm_body_is_free_space():
+    grid = build_grid(PointCloud.empty(), [], GridSettings(), HOME[None], DEFAULT_ARM)
+    bb = backbone_points(HOME, DEFAULT_ARM).points[0]
+    inside = np.all((bb >= grid.origin) & (bb < grid.upper), axis=1)
+    assert (grid.lookup(bb[inside]) == FREE).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(0, 2**31 - 1),
+    st.floats(0.005, 0.05),
+    st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)),
+)
+def test_lookups_agree_with_brute_force(seed, voxel, origin):
+    rng = np.random.default_rng(seed)
+    shape = tuple(int(x) for x in rng.integers(1, 12, 3))
+    states = rng.integers(0, 3, shape).astype(np.uint8)
+    grid = OccupancyGrid(states, np.array(origin), voxel)
+    pts = grid.origin + rng.uniform(-2, np.array(shape) + 2, (300, 3)) * voxel
+    fast = grid.lookup(pts)
+    for p, got in zip(pts, fast, strict=True):
+        ijk = [int(np.floor((p[a] - grid.origin[a]) / voxel)) for a in range(3)]
+        inside = all(0 <= ijk[a] < shape[a] for a in range(3))
+        ref = states[ijk[0], ijk[1], ijk[2]] if inside else UNKNOWN
+        assert got == ref
+    blocked = grid.blocked(pts, "occupied")
+    assert (blocked == (fast != FREE)).all()
+    assert (grid.blocked(pts, "free") == (fast == OCCUPIED)).all()

@@ -1,0 +1,57 @@
+"""Reading goal text: colours, categories, paraphrases, spatial words, and malformed input."""
+
+import pytest
+
+from workers.perception.detection.query import MAX_QUERY_CHARS, QueryError, parse_query
+
+
+@pytest.mark.parametrize(
+    ("text", "bands", "category"),
+    [
+        ("the red apple behind the leaves", ("red",), "apple"),
+        ("ripe tomato on the plant", (), "tomato"),
+        ("the blue mug behind the wall", ("blue",), "mug"),
+        ("yellow fruit, top left", ("yellow",), "fruit"),
+        ("orange", ("orange",), "orange"),
+        ("the orange ball", ("orange",), "ball"),
+        ("Crimson APPLES", ("red",), "apple"),
+        ("a teacup", (), "mug"),
+        ("the green block", ("green", "lime"), "cube"),
+    ],
+)
+def test_phrases_are_read(text, bands, category):
+    q = parse_query(text)
+    assert q.bands == bands and q.category == category and not q.unknown
+
+
+def test_spatial_words_are_world_directions():
+    q = parse_query("yellow fruit, top left")
+    assert set(q.spatial) == {(2, 1), (1, 1)}  # +z, +y seen from the robot
+
+
+def test_unknown_nouns_are_kept_not_guessed():
+    q = parse_query("the giraffe")
+    assert q.unknown == ("giraffe",) and q.category is None
+
+
+@pytest.mark.parametrize(
+    ("bad", "match"),
+    [
+        ("", "empty"),
+        ("   ", "empty"),
+        ("the " + "x" * 10_000, "characters"),
+        (b"red apple", "text"),
+        (42, "text"),
+        (None, "text"),
+        ("red\x00apple", "control"),
+        ("the of and", "names no object"),
+    ],
+)
+def test_malformed_queries_get_a_clear_error(bad, match):
+    with pytest.raises(QueryError, match=match):
+        parse_query(bad)
+
+
+def test_the_limit_is_documented():
+    assert MAX_QUERY_CHARS == 200
+    parse_query("red apple " + "a" * (MAX_QUERY_CHARS - 11))

@@ -1,0 +1,100 @@
+"""The perception worker: scripted frames to its service, then over a real zenoh session."""
+
+import time
+
+import numpy as np
+import pytest
+
+from hyreach.wire import WireError, pack
+from workers.perception.messages import (
+    decode_detection,
+    decode_reconstruction,
+    decode_viewpoints,
+    encode_detect_request,
+    encode_reconstruct_request,
+    encode_viewpoints_request,
+)
+from workers.perception.worker import PerceptionService, serve
+from workers.runtime import RemoteError, WorkerClient, open_session
+
+from .conftest import HOME
+from .synthetic import camera_grid, plane_distance, render_plane, texture
+
+
+def test_service_reconstructs_and_refuses_bad_frames():
+    tex = texture()
+    views = [render_plane(T, tex) for T in camera_grid()]
+    service = PerceptionService()
+    cloud, grid, rep = decode_reconstruction(
+        service.reconstruct(encode_reconstruct_request(views, visited=HOME[None]))
+    )
+    assert rep.n_points == len(cloud) > 5000 and np.median(plane_distance(cloud.points)) < 0.003
+    assert rep.counts["occupied"] > 0 and rep.counts["free"] > 0
+    assert grid.voxel == 0.01
+    with pytest.raises(WireError, match="views"):
+        service.reconstruct(pack("reconstruct_request", {}))
+    with pytest.raises(WireError):
+        service.reconstruct(b"not a frame")
+    rgb = np.zeros((2, 10, 10), np.uint8)  # not (V, H, W, 3)
+    with pytest.raises(WireError, match="rgb"):
+        service.reconstruct(
+            pack(
+                "reconstruct_request",
+                {},
+                {"rgb": rgb, "T_world_cam": np.zeros((2, 4, 4)), "K": np.zeros((2, 3, 3))},
+            )
+        )
+
+
+def test_malformed_queries_are_refused():
+    service = PerceptionService()
+    for bad in ("", "   ", "x" * 10_000, "red\x01apple"):
+        with pytest.raises(WireError, match="query"):
+            service.detect(pack("detect_request", {"query": bad}))
+    with pytest.raises(WireError, match="query"):
+        service.detect(pack("detect_request", {"query": 7}))
+
+
+def test_perception_over_zenoh(hub, open_run):
+    run, truth = open_run
+    _, settings = hub
+    ws, cs = open_session(settings), open_session(settings)
+    try:
+        node = serve(ws, "perc1")
+        client = WorkerClient(cs, "perception")
+        t0 = time.time()
+        while not client.live() and time.time() - t0 < 5:
+            time.sleep(0.05)
+        vps, _ = decode_viewpoints(
+            client.call("viewpoints", encode_viewpoints_request(HOME, 6), timeout=20)
+        )
+        assert vps.shape == (6, 9)
+        np.testing.assert_allclose(vps[0], HOME)
+        cloud, grid, rep = decode_reconstruction(
+            client.call(
+                "reconstruct",
+                encode_reconstruct_request(run.views, visited=run.visited),
+                timeout=60,
+            )
+        )
+        assert len(cloud) > 10_000 and rep.timings["reconstruct_s"] > 0
+        reply = decode_detection(
+            client.call(
+                "detect", encode_detect_request("the red apple", run.views, cloud, grid), timeout=30
+            )
+        )
+        assert reply.found
+        assert np.linalg.norm(np.asarray(reply.target.position) - truth["red apple"]) < 0.02
+        more, cov = decode_viewpoints(
+            client.call(
+                "viewpoints", encode_viewpoints_request(HOME, 2, grid, run.visited), timeout=60
+            )
+        )
+        assert len(more) <= 2 and cov.coverage[0] > 0  # then its stereo partners (0)
+        with pytest.raises(RemoteError) as err:
+            client.call("detect", pack("detect_request", {"query": ""}), timeout=10)
+        assert err.value.code == "bad_request"
+        node.close()
+    finally:
+        ws.close()
+        cs.close()

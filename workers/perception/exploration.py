@@ -1,0 +1,281 @@
+"""Exploration viewpoints: where the tip camera looks before the scene is known.
+
+The initial set is a small grid of camera positions in the plane across the home view direction,
+each camera turned towards a fixation point ahead of home, so neighbouring views make stereo
+pairs with a few centimetres of baseline. All stay inside the home region (a ball of
+`ExplorationSettings.region` metres around the home camera, which the operator keeps clear, as
+the paper's arm "explores a small region around its home position"), so they are collision-safe
+by construction and reachable (solved by IK on the rigid chain, the soft segment unpressurised,
+within joint limits). When the goal is not found, `next_best_views` ranks candidate viewpoints in
+a wider region by how many unknown grid cells they would see.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from hyreach.arm_description import N_JOINTS, ArmDescription
+from hyreach.backbone import tip_pose
+from hyreach.occupancy import OCCUPIED, UNKNOWN, OccupancyGrid
+from hyreach.se3 import Array
+
+
+class ExplorationSettings(BaseModel):
+    """Distances in metres, angles in radians."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    columns: int = Field(4, ge=1, le=8, description="camera positions across (horizontal)")
+    rows: int = Field(3, ge=1, le=6, description="camera positions up/down")
+    spacing: float = Field(0.055, gt=0.005, le=0.2, description="between neighbouring views, m")
+    fixation: float = Field(0.35, gt=0.05, le=2.0, description="look-at distance ahead, m")
+    region: float = Field(0.2, gt=0.01, le=0.5, description="home region radius, m")
+    nbv_region: float = Field(0.2, gt=0.01, le=0.5, description="NBV candidates within, m")
+    min_height: float = Field(0.12, description="lowest camera height, m (world z)")
+    roi_radius: float = Field(
+        0.3, gt=0.05, le=1.0, description="NBV looks at and counts cells within this of fixation, m"
+    )
+
+
+def camera_of(u: Array, arm: ArmDescription) -> Array:
+    """Model camera poses T_world_cam (B, 4, 4) for actuations (B, 9): the camera sits
+    `forward_offset` ahead of the tip, looking along the tip tangent."""
+    T = tip_pose(np.atleast_2d(u), arm)
+    T[:, :3, 3] += T[:, :3, 2] * arm.camera.forward_offset
+    return T
+
+
+def fixation_point(
+    home: Array, arm: ArmDescription, settings: ExplorationSettings | None = None
+) -> Array:
+    """The point (3,) m the initial views look at: `fixation` m ahead of the home camera."""
+    s = settings or ExplorationSettings()
+    T0 = camera_of(np.asarray(home, dtype=float), arm)[0]
+    return T0[:3, 3] + T0[:3, 2] * s.fixation
+
+
+def look_ik(
+    u0: Array,
+    position: Array,
+    look_at: Array,
+    arm: ArmDescription,
+    iterations: int = 60,
+    damping: float = 0.05,
+) -> tuple[Array, float]:
+    """Joint angles putting the model camera at `position` (3,) m looking at `look_at` (3,) m,
+    starting from actuations `u0` (9,), the pressures kept: damped least squares on the six
+    joints with a finite-difference Jacobian, clipped to the joint limits. Returns the
+    actuations (9,) and the residual (m, with 1 rad of look error counted as 0.1 m)."""
+    u = np.asarray(u0, dtype=float).copy()
+    lo, hi = arm.actuation_lower[:N_JOINTS], arm.actuation_upper[:N_JOINTS]
+    eps = 1e-5
+
+    def residual(uu: Array) -> Array:
+        T = camera_of(uu, arm)
+        p, z = T[:, :3, 3], T[:, :3, 2]
+        d = np.asarray(look_at) - p
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        return np.concatenate([np.asarray(position) - p, 0.1 * (d - z)], axis=1)
+
+    err = residual(u)[0]
+    for _ in range(iterations):
+        probe = np.repeat(u[None], N_JOINTS + 1, axis=0)
+        probe[1:, :N_JOINTS] += np.eye(N_JOINTS) * eps
+        r = residual(probe)
+        err = r[0]
+        if np.linalg.norm(err) < 1e-4:
+            break
+        J = -(r[1:] - r[0]).T / eps  # (6 residuals, 6 joints): d(-residual)/dq
+        step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(len(err)), err)
+        u[:N_JOINTS] = np.clip(u[:N_JOINTS] + np.clip(step, -0.2, 0.2), lo, hi)
+    return u, float(np.linalg.norm(err))
+
+
+def initial_viewpoints(
+    home: Array, arm: ArmDescription, settings: ExplorationSettings | None = None
+) -> Array:
+    """Actuations (M, 9) of the initial views: a rows x columns grid of camera positions around
+    the home camera, across its view direction, all looking at the fixation point; home first."""
+    s = settings or ExplorationSettings()
+    home = np.asarray(home, dtype=float)
+    T0 = camera_of(home, arm)[0]
+    c0, z0 = T0[:3, 3], T0[:3, 2]
+    fix = c0 + z0 * s.fixation
+    across = np.cross(z0, [0.0, 0.0, 1.0])
+    across /= np.linalg.norm(across) or 1.0
+    up = np.cross(across, z0)
+    xs = (np.arange(s.columns) - (s.columns - 1) / 2) * s.spacing
+    ys = (np.arange(s.rows) - (s.rows - 1) / 2) * s.spacing
+    offsets = [(x, y) for y in ys for x in xs]
+    offsets.sort(key=lambda o: o[0] ** 2 + o[1] ** 2)
+    out = [home]
+    for x, y in offsets:
+        p = c0 + across * x + up * y
+        if np.linalg.norm(p - c0) < 1e-6:
+            continue
+        u, res = look_ik(out[-1], p, fix, arm)
+        if res < 0.01 and _in_region(u, home, arm, s):
+            out.append(u)
+    return np.array(out)
+
+
+def _in_region(u: Array, home: Array, arm: ArmDescription, s: ExplorationSettings) -> bool:
+    c = camera_of(u, arm)[0, :3, 3]
+    c0 = camera_of(home, arm)[0, :3, 3]
+    inside = bool(np.linalg.norm(c - c0) <= s.region and c[2] >= s.min_height)
+    return inside and bool(np.all(u >= arm.actuation_lower) and np.all(u <= arm.actuation_upper))
+
+
+def visible_unknown(
+    grid: OccupancyGrid,
+    T_world_cam: Array,
+    K: Array,
+    image_size: tuple[int, int],
+    max_depth: float = 1.0,
+    rays: tuple[int, int] = (24, 18),
+    roi: tuple[Array, float] | None = None,
+) -> int:
+    """How many distinct unknown voxels a camera at `T_world_cam` (4, 4) would see: rays through
+    a `rays` (cols, rows) pixel lattice, marched at half-voxel steps until they meet an occupied
+    voxel or `max_depth` m. Voxels outside the grid, or outside the ball `roi` (centre (3,) m,
+    radius m) when given, do not count."""
+    w, h = image_size
+    us = (np.arange(rays[0]) + 0.5) * w / rays[0]
+    vs = (np.arange(rays[1]) + 0.5) * h / rays[1]
+    uu, vv = np.meshgrid(us, vs)
+    pix = np.stack([uu.ravel(), vv.ravel(), np.ones(uu.size)])
+    d = (T_world_cam[:3, :3] @ (np.linalg.inv(K) @ pix)).T
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    steps = np.arange(grid.voxel, max_depth, grid.voxel / 2)
+    pts = T_world_cam[:3, 3] + d[:, None, :] * steps[None, :, None]  # (R, S, 3)
+    idx = np.floor((pts - grid.origin) / grid.voxel).astype(np.int64)
+    shape = np.array(grid.states.shape)
+    inside = np.all((idx >= 0) & (idx < shape), axis=-1)
+    flat = np.where(inside, np.ravel_multi_index(tuple(np.clip(idx, 0, shape - 1).T), shape).T, -1)
+    state = np.where(inside, grid.states.ravel()[np.maximum(flat, 0)], UNKNOWN)
+    blocked = np.cumsum(state == OCCUPIED, axis=1) > 0
+    seen = inside & ~blocked & (state == UNKNOWN)
+    if roi is not None:
+        seen &= np.linalg.norm(pts - roi[0], axis=-1) <= roi[1]
+    return int(np.unique(flat[seen]).size)
+
+
+def next_best_views(
+    grid: OccupancyGrid,
+    home: Array,
+    visited: Array,
+    arm: ArmDescription,
+    count: int = 4,
+    target_hint: Array | None = None,
+    settings: ExplorationSettings | None = None,
+    candidates: int = 64,
+    seed: int = 0,
+) -> tuple[Array, list[float]]:
+    """Up to `count` further viewpoints (M, 9) and the unknown voxels each would newly see,
+    greedily: candidate cameras in the ball of `nbv_region` m around the home camera, each
+    looking at `target_hint` or at a frontier voxel (unknown, next to free space) ahead of the
+    arm, scored by `visible_unknown`; a chosen view's cells are counted as seen for the next."""
+    s = settings or ExplorationSettings()
+    home = np.asarray(home, dtype=float)
+    rng = np.random.default_rng(seed)
+    T0 = camera_of(home, arm)[0]
+    c0 = T0[:3, 3]
+    fixation = c0 + T0[:3, 2] * s.fixation
+    roi = (fixation if target_hint is None else np.asarray(target_hint, float), s.roi_radius)
+    if target_hint is not None:
+        looks = np.asarray(target_hint, float)[None]
+    else:
+        looks = _frontier(grid, roi[0], roi[1])
+        if len(looks) == 0:
+            looks = fixation[None]
+    seen_cams = camera_of(visited, arm)[:, :3, 3] if len(visited) else np.zeros((0, 3))
+    K = arm.camera.K
+    size = (arm.camera.width, arm.camera.height)
+    pool: list[tuple[Array, Array, Array]] = []
+    for _ in range(candidates * 4):
+        if len(pool) == candidates:
+            break
+        p = c0 + rng.uniform(-1, 1, 3) * s.nbv_region
+        if np.linalg.norm(p - c0) > s.nbv_region or p[2] < s.min_height:
+            continue
+        if len(seen_cams) and np.min(np.linalg.norm(seen_cams - p, axis=1)) < 0.03:
+            continue
+        look = looks[rng.integers(len(looks))]
+        u, res = look_ik(home, p, look, arm)
+        if res > 0.01 or not np.all((u >= arm.actuation_lower) & (u <= arm.actuation_upper)):
+            continue
+        pool.append((u, camera_of(u, arm)[0], look))
+    work = OccupancyGrid(grid.states.copy(), grid.origin, grid.voxel)
+    chosen: list[Array] = []
+    gains: list[float] = []
+    while len(chosen) < count and pool:
+        scores = [visible_unknown(work, T, K, size, roi=roi) for _, T, _ in pool]
+        best = int(np.argmax(scores))
+        if scores[best] == 0:
+            break
+        u, T, look = pool.pop(best)
+        chosen.append(u)
+        gains.append(float(scores[best]))
+        _mark_seen(work, T, K, size)
+        for partner in _stereo_partners(u, T, look, home, arm, s):
+            if len(chosen) < count:
+                chosen.append(partner)  # stereo partners: what the new view sees gets depth
+                gains.append(0.0)
+        pool = [(v, Tv, lv) for v, Tv, lv in pool if np.linalg.norm(Tv[:3, 3] - T[:3, 3]) >= 0.04]
+    return (np.array(chosen) if chosen else np.zeros((0, 9))), gains
+
+
+def _stereo_partners(
+    u: Array, T: Array, look: Array, home: Array, arm: ArmDescription, s: ExplorationSettings
+) -> list[Array]:
+    """Viewpoints `spacing` m either side of camera T (across its view), looking at the same
+    point, inside the home region: with T they make two stereo pairs, so a point the new view
+    sees can be confirmed by two others."""
+    across = np.cross(T[:3, 2], [0.0, 0.0, 1.0])
+    across /= np.linalg.norm(across) or 1.0
+    out = []
+    for side in (1.0, -1.0):
+        v, res = look_ik(u, T[:3, 3] + side * s.spacing * across, look, arm)
+        if res < 0.01 and _in_region(v, home, arm, s):
+            out.append(v)
+    return out
+
+
+def _mark_seen(
+    grid: OccupancyGrid, T_world_cam: Array, K: Array, size: tuple[int, int], max_depth: float = 1.0
+) -> None:
+    """Pretend a chosen view saw its unknown cells (FREE), so the next choice looks elsewhere."""
+    w, h = size
+    uu, vv = np.meshgrid((np.arange(24) + 0.5) * w / 24, (np.arange(18) + 0.5) * h / 18)
+    pix = np.stack([uu.ravel(), vv.ravel(), np.ones(uu.size)])
+    d = (T_world_cam[:3, :3] @ (np.linalg.inv(K) @ pix)).T
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    steps = np.arange(grid.voxel, max_depth, grid.voxel / 2)
+    pts = T_world_cam[:3, 3] + d[:, None, :] * steps[None, :, None]
+    idx = np.floor((pts - grid.origin) / grid.voxel).astype(np.int64)
+    shape = np.array(grid.states.shape)
+    inside = np.all((idx >= 0) & (idx < shape), axis=-1)
+    cl = np.clip(idx, 0, shape - 1)
+    state = np.where(inside, grid.states[cl[..., 0], cl[..., 1], cl[..., 2]], UNKNOWN)
+    blocked = np.cumsum(state == OCCUPIED, axis=1) > 0
+    sel = inside & ~blocked & (state == UNKNOWN)
+    grid.states[cl[sel][:, 0], cl[sel][:, 1], cl[sel][:, 2]] = 1
+
+
+def _frontier(grid: OccupancyGrid, centre: Array, radius: float, n: int = 64) -> Array:
+    """Up to n frontier voxel centres (unknown with a free 6-neighbour) within `radius` m of
+    `centre` (3,) m, world m."""
+    st = grid.states
+    free = st == 1
+    near_free = np.zeros_like(free)
+    for ax in range(3):
+        near_free |= np.roll(free, 1, axis=ax) | np.roll(free, -1, axis=ax)
+    idx = np.argwhere((st == UNKNOWN) & near_free)
+    if len(idx) == 0:
+        return np.zeros((0, 3))
+    pts = grid.origin + (idx + 0.5) * grid.voxel
+    pts = pts[np.linalg.norm(pts - centre, axis=1) <= radius]
+    if len(pts) > n:
+        pts = pts[np.random.default_rng(0).choice(len(pts), n, replace=False)]
+    return pts

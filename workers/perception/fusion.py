@@ -1,0 +1,134 @@
+"""Fusing per-view depth maps into one point cloud with consistency checks.
+
+A view's depth is kept where its stereo pairs agree, then only where other views' depth maps
+confirm it (geometric consistency: the point projected into view k lands within a relative
+tolerance of view k's own depth there). Confidence grows with the number of confirming views.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+from numpy.typing import NDArray
+
+from hyreach.se3 import Array
+from hyreach.state import CameraView
+from workers.perception.cloud import PointCloud
+from workers.perception.stereo import PairDepth
+
+
+def fuse_pairs(
+    shape: tuple[int, int], pairs: list[PairDepth], rel_tol: float = 0.02
+) -> tuple[NDArray[np.float32], NDArray[np.int32]]:
+    """One view's depth (H, W) m from its pair depths: per pixel the mean of the largest set of
+    pair depths within `rel_tol` of their median, and how many pairs agreed (0 = no depth)."""
+    if not pairs:
+        return np.full(shape, np.nan, np.float32), np.zeros(shape, np.int32)
+    stack = np.stack([p.depth for p in pairs])  # (P, H, W)
+    ordered = np.sort(stack, axis=0)  # NaNs last
+    valid = np.isfinite(stack).sum(axis=0)
+    med = np.take_along_axis(ordered, (np.maximum(valid, 1) - 1)[None] // 2, axis=0)[0]
+    agree = np.abs(stack - med) <= rel_tol * med
+    n = agree.sum(axis=0).astype(np.int32)
+    mean = np.where(
+        n > 0, np.nansum(np.where(agree, stack, 0.0), axis=0) / np.maximum(n, 1), np.nan
+    )
+    return mean.astype(np.float32), n
+
+
+def backproject(view: CameraView, depth: Array) -> Array:
+    """World points (H, W, 3) m of a depth map (H, W) along the view's optical axis."""
+    h, w = depth.shape
+    u, v = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
+    rays = np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(view.K).T
+    cam = rays * depth[..., None]
+    return cam @ view.T_world_cam[:3, :3].T + view.T_world_cam[:3, 3]
+
+
+def project(view: CameraView, points: Array) -> tuple[Array, Array, Array]:
+    """Pixel columns, rows and depths (N,) of world points (N, 3) in a view."""
+    R, t = view.T_world_cam[:3, :3], view.T_world_cam[:3, 3]
+    cam = (points - t) @ R
+    z = cam[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = cam @ view.K.T
+        return uv[:, 0] / z, uv[:, 1] / z, z
+
+
+def consistent_views(
+    views: list[CameraView],
+    depths: list[NDArray[np.float32]],
+    i: int,
+    points: Array,
+    rel_tol: float = 0.015,
+    neighbours: int = 6,
+) -> NDArray[np.int32]:
+    """For world points (N, 3) from view i: how many of the `neighbours` nearest other views'
+    depth maps confirm them."""
+    count = np.zeros(len(points), np.int32)
+    centres = np.array([v.T_world_cam[:3, 3] for v in views])
+    near = np.argsort(np.linalg.norm(centres - centres[i], axis=1))[1 : neighbours + 1]
+    for k in near:
+        vk, dk = views[k], depths[k]
+        u, v, z = project(vk, points)
+        h, w = dk.shape
+        ui, vi = np.round(u).astype(np.int64), np.round(v).astype(np.int64)
+        inside = (z > 0) & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+        dz = np.full(len(points), np.nan, np.float32)
+        dz[inside] = dk[vi[inside], ui[inside]]
+        count += (np.abs(dz - z) <= rel_tol * z).astype(np.int32)
+    return count
+
+
+def fuse_views(
+    views: list[CameraView],
+    depths: list[NDArray[np.float32]],
+    agreement: list[NDArray[np.int32]],
+    min_consistent: int = 2,
+    rel_tol: float = 0.015,
+) -> PointCloud:
+    """The fused cloud: every view's depth pixels that at least `min_consistent` other views
+    confirm, coloured from their view, with confidence = confirmations / 4 (capped at 1) scaled
+    down for pixels only one stereo pair produced."""
+    clouds: list[PointCloud] = []
+    for i, (view, depth) in enumerate(zip(views, depths, strict=True)):
+        ok = np.isfinite(depth)
+        if not ok.any():
+            continue
+        pts = backproject(view, np.nan_to_num(depth))[ok]
+        n = consistent_views(views, depths, i, pts, rel_tol)
+        keep = n >= min_consistent
+        conf = np.minimum(1.0, n[keep] / 4.0) * np.where(agreement[i][ok][keep] > 1, 1.0, 0.7)
+        clouds.append(PointCloud(pts[keep], view.rgb[ok][keep], conf.astype(np.float32)))
+    return PointCloud.concatenate(clouds)
+
+
+def clean(
+    cloud: PointCloud, voxel: float = 0.003, neighbours: int = 16, std: float = 2.0
+) -> PointCloud:
+    """Merge points within `voxel` m (confidence-weighted positions, summed confidence capped at
+    1) and drop statistical outliers (open3d): points whose mean distance to their
+    `neighbours` nearest is more than `std` standard deviations above the cloud's."""
+    if len(cloud) == 0:
+        return cloud
+    key = np.floor(cloud.points / voxel).astype(np.int64)
+    key -= key.min(axis=0)
+    span = key.max(axis=0) + 1
+    flat = (key[:, 0] * span[1] + key[:, 1]) * span[2] + key[:, 2]
+    _, inv, cnt = np.unique(flat, return_inverse=True, return_counts=True)
+    w = cloud.confidence.astype(float) + 1e-6
+    m = len(cnt)
+    pts = np.zeros((m, 3))
+    np.add.at(pts, inv, cloud.points * w[:, None])
+    wsum = np.bincount(inv, weights=w, minlength=m)
+    pts /= wsum[:, None]
+    col = np.zeros((m, 3))
+    np.add.at(col, inv, cloud.colors.astype(float) * w[:, None])
+    col /= wsum[:, None]
+    conf = np.minimum(1.0, wsum)
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    _, idx = pc.remove_statistical_outlier(nb_neighbors=neighbours, std_ratio=std)
+    idx = np.asarray(idx, dtype=np.int64)
+    return PointCloud(
+        pts[idx], np.clip(col[idx], 0, 255).astype(np.uint8), conf[idx].astype(np.float32)
+    )

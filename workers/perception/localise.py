@@ -1,0 +1,247 @@
+"""From 2-D detections in several views to one 3-D target.
+
+Each detection selects the cloud points that project inside its mask and lie on the surface the
+view sees (within a few millimetres of the nearest point there). Detections whose points are
+within `merge_distance` of each other are the same object; an object's centre is the centre of
+a sphere fitted to its points (for round objects; otherwise the visible centroid pushed back by
+half the object's radius along the viewing direction), its confidence the mean detection score
+times the share of views that saw it, and its size is checked against the category's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from hyreach.se3 import Array
+from hyreach.state import CameraView
+from workers.perception.cloud import PointCloud
+from workers.perception.detection.detector import Detection2D
+from workers.perception.detection.query import GoalQuery
+from workers.perception.detection.regions import band_mask, to_hsv
+from workers.perception.detection.vocabulary import BANDS
+from workers.perception.fusion import project
+
+
+@dataclass(frozen=True)
+class Located:
+    """One object hypothesis: centre `position` (3,) m, `radius` m, `confidence` [0, 1], the
+    detections (view, index) that support it and its surface points (N, 3)."""
+
+    position: Array
+    radius: float
+    confidence: float
+    support: tuple[tuple[int, int], ...]
+    points: Array
+
+
+def surface_points(
+    view: CameraView, det: Detection2D, cloud: PointCloud, tolerance: float = 0.012
+) -> Array:
+    """Cloud points (N, 3) of the detected object as this view sees it: points projecting
+    inside the detection's mask (eroded by a pixel, against edge bleed), of the detection's
+    colour band, and within `tolerance` m of the nearest such point at their pixel (the visible
+    side, not points behind it)."""
+    if len(cloud) == 0:
+        return np.zeros((0, 3))
+    mask = ndimage.binary_erosion(det.mask, iterations=1)
+    if mask.sum() < 4:
+        mask = det.mask
+    u, v, z = project(view, cloud.points)
+    H, W = mask.shape
+    ui, vi = np.round(u).astype(np.int64), np.round(v).astype(np.int64)
+    ok = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
+    idx = np.flatnonzero(ok)
+    flat = vi[idx] * W + ui[idx]
+    inside = mask.reshape(-1)[flat]
+    idx, flat = idx[inside], flat[inside]
+    if len(idx) == 0:
+        return np.zeros((0, 3))
+    colours = to_hsv(cloud.colors[idx][None].astype(np.uint8))[0]
+    same = band_mask(colours[None], BANDS[det.band])[0]
+    idx, flat = idx[same], flat[same]
+    if len(idx) == 0:
+        return np.zeros((0, 3))
+    nearest = np.full(H * W, np.inf)
+    np.minimum.at(nearest, flat, z[idx])
+    near = ndimage.minimum_filter(nearest.reshape(H, W), size=5, mode="nearest").reshape(-1)
+    visible = z[idx] <= near[flat] + tolerance
+    return cloud.points[idx[visible]]
+
+
+def fit_sphere(points: Array) -> tuple[Array, float]:
+    """Least-squares sphere (centre (3,), radius) through points (N >= 4, 3)."""
+    A = np.c_[2 * points, np.ones(len(points))]
+    b = (points**2).sum(axis=1)
+    sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+    c = sol[:3]
+    r = float(np.sqrt(max(sol[3] + c @ c, 0.0)))
+    return c, r
+
+
+def _centre(
+    points: Array, views: list[CameraView], seen_from: list[int], round_: bool
+) -> tuple[Array, float]:
+    core = points
+    if len(points) > 20:  # trim the farthest 10 % (mask bleed)
+        d = np.linalg.norm(points - np.median(points, axis=0), axis=1)
+        core = points[d <= np.percentile(d, 90)]
+    extent = float(np.percentile(np.linalg.norm(core - core.mean(axis=0), axis=1), 95))
+    view_dir = np.mean([core.mean(axis=0) - views[i].T_world_cam[:3, 3] for i in seen_from], axis=0)
+    view_dir /= np.linalg.norm(view_dir) or 1.0
+    fallback = core.mean(axis=0) + view_dir * 0.5 * extent
+    if round_ and len(core) >= 20:
+        c, r = fit_sphere(core)
+        if 0.6 * extent <= r <= 2.0 * extent + 0.005 and np.linalg.norm(c - fallback) < 2 * extent:
+            return c, r
+    return fallback, extent
+
+
+def locate(
+    query: GoalQuery,
+    views: list[CameraView],
+    detections: list[list[Detection2D]],
+    cloud: PointCloud,
+    merge_distance: float = 0.04,
+    min_points: int = 8,
+) -> list[Located]:
+    """Object hypotheses for the query, most confident first; those whose size does not suit
+    the category are dropped."""
+    items: list[tuple[int, int, Array, float]] = []
+    for vi, dets in enumerate(detections):
+        for di, det in enumerate(dets):
+            pts = surface_points(views[vi], det, cloud)
+            if len(pts) >= min_points:
+                items.append((vi, di, pts, det.score))
+    clusters: list[list[int]] = []
+    centres: list[Array] = []
+    for k, (_, _, pts, _) in enumerate(items):
+        c = np.median(pts, axis=0)
+        for j, cc in enumerate(centres):
+            if np.linalg.norm(cc - c) < merge_distance:
+                clusters[j].append(k)
+                break
+        else:
+            clusters.append([k])
+            centres.append(c)
+    out: list[Located] = []
+    lo, hi = query.spec.size
+    for members in clusters:
+        pts = np.concatenate([items[k][2] for k in members])
+        seen = sorted({items[k][0] for k in members})
+        centre, radius = _centre(pts, views, seen, query.spec.shape == "round")
+        if not lo * 0.6 <= radius <= hi * 1.3:
+            continue
+        score = float(np.mean([items[k][3] for k in members]))
+        confidence = score * min(1.0, len(seen) / max(3.0, 0.5 * len(views)))
+        support = tuple((items[k][0], items[k][1]) for k in members)
+        out.append(Located(centre, radius, confidence, support, pts))
+    if not out:
+        out = _triangulated(views, detections, lo, hi)
+    out.sort(key=lambda t: -t.confidence)
+    if query.spatial and len(out) > 1:
+        out = _spatial_order(out, query.spatial)
+    return out
+
+
+def _centroid_ray(view: CameraView, det: Detection2D) -> tuple[Array, Array]:
+    ys, xs = np.nonzero(det.mask)
+    d = view.T_world_cam[:3, :3] @ (np.linalg.inv(view.K) @ np.array([xs.mean(), ys.mean(), 1.0]))
+    return view.T_world_cam[:3, 3], d / np.linalg.norm(d)
+
+
+def _ray_distance(x: Array, ray: tuple[Array, Array]) -> float:
+    c, d = ray
+    return float(np.linalg.norm((np.eye(3) - np.outer(d, d)) @ (x - c)))
+
+
+def _closest_point(
+    rays: list[tuple[Array, Array]], weights: list[float] | None = None
+) -> tuple[Array, Array]:
+    """Weighted least-squares point (3,) nearest to the rays, and each ray's distance to it."""
+    A = np.zeros((3, 3))
+    b = np.zeros(3)
+    for (c, d), w in zip(rays, weights or [1.0] * len(rays), strict=True):
+        P = w * (np.eye(3) - np.outer(d, d))
+        A += P
+        b += P @ c
+    x = np.linalg.lstsq(A, b, rcond=None)[0]
+    dist = np.array([np.linalg.norm((np.eye(3) - np.outer(d, d)) @ (x - c)) for c, d in rays])
+    return x, dist
+
+
+def _triangulated(
+    views: list[CameraView],
+    detections: list[list[Detection2D]],
+    lo: float,
+    hi: float,
+    tolerance: float = 0.015,
+) -> list[Located]:
+    """The fallback when no detection has reconstructed points (a smooth object seen by few
+    views): intersect the rays through the detections' mask centroids (a sphere's silhouette
+    centroid lies on the ray to its centre), keeping the largest set of detections from
+    different views whose rays pass within `tolerance` m of one point; its radius from the
+    mask area at that depth."""
+    items = [
+        (vi, di, _centroid_ray(views[vi], d))
+        for vi, ds in enumerate(detections)
+        for di, d in enumerate(ds)
+    ]
+    area = [detections[vi][di].area for vi, di, _ in items]
+    sets: list[tuple[float, list[int]]] = []
+    for a in range(len(items)):
+        for b in range(a + 1, len(items)):
+            if items[a][0] == items[b][0]:
+                continue
+            x, _ = _closest_point([items[a][2], items[b][2]])
+            members = [k for k, it in enumerate(items) if _ray_distance(x, it[2]) < tolerance]
+            if len({items[k][0] for k in members}) >= 2:
+                sets.append((float(sum(area[k] for k in members)), members))
+    # the set with the most silhouette pixels behind it whose refined point still fits
+    for _, members in sorted(sets, key=lambda t: -t[0]):
+        x, dist = _closest_point([items[k][2] for k in members], [area[k] for k in members])
+        if dist.max() <= tolerance:
+            break
+    else:
+        return []
+    radii = []
+    for k in members:
+        vi, di, (c, _) = items[k]
+        det = detections[vi][di]
+        depth = float((x - c) @ views[vi].T_world_cam[:3, 2])
+        radii.append(np.sqrt(det.area / np.pi) * depth / views[vi].K[0, 0])
+    radius = float(np.median(radii))
+    if not lo * 0.6 <= radius <= hi * 1.3:
+        return []
+    seen = {items[k][0] for k in members}
+    score = float(np.mean([detections[items[k][0]][items[k][1]].score for k in members]))
+    confidence = 0.8 * score * min(1.0, len(seen) / max(3.0, 0.5 * len(views)))
+    support = tuple((items[k][0], items[k][1]) for k in members)
+    return [Located(x, radius, confidence, support, np.zeros((0, 3)))]
+
+
+def _spatial_order(found: list[Located], spatial: tuple[tuple[int, int], ...]) -> list[Located]:
+    """Among hypotheses at least half as confident as the best, prefer the one furthest along
+    the asked world directions ("left" = +y, "top" = +z, seen from the robot)."""
+    best = found[0].confidence
+    strong = [t for t in found if t.confidence >= 0.5 * best]
+    rest = [t for t in found if t.confidence < 0.5 * best]
+    strong.sort(key=lambda t: -sum(sign * t.position[axis] for axis, sign in spatial))
+    return strong + rest
+
+
+def ray_hint(
+    view: CameraView, det: Detection2D, towards: Array | None = None, distance: float = 0.35
+) -> Array | None:
+    """Where a detection that could not be located probably is: on the ray through its mask
+    centroid, the point closest to `towards` (3,) m (the scene centre ahead of home) when
+    given, else `distance` m out, at least 10 cm from the camera; None for an empty mask. (The
+    first non-free voxel on the ray is no good: a goal seen through a gap lies past the gap's
+    unknown edges.)"""
+    if not det.mask.any():
+        return None
+    c, ray = _centroid_ray(view, det)
+    t = distance if towards is None else float((np.asarray(towards) - c) @ ray)
+    return c + max(0.1, t) * ray

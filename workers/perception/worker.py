@@ -1,0 +1,78 @@
+"""The perception worker: serves `viewpoints`, `reconstruct` and `detect` on zenoh
+(`hyreach/perception/<id>/<verb>`), announcing itself as `hyreach/workers/perception/<id>`.
+
+It only ever sees RGB images and the camera poses the robot knows; it serves the stereo
+reconstructor only (the depth oracle is an in-process ablation, never on the wire). Messages:
+see `workers.perception.messages` and docs/ZENOH.md.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import zenoh
+
+from hyreach.arm_description import DEFAULT_ARM, ArmDescription
+from workers.perception.detection.detector import ColourShapeDetector, Detector
+from workers.perception.exploration import initial_viewpoints, next_best_views
+from workers.perception.goal import find_goal
+from workers.perception.grid_builder import GridSettings, build_grid
+from workers.perception.messages import (
+    decode_detect_request,
+    decode_reconstruct_request,
+    decode_viewpoints_request,
+    encode_detection,
+    encode_reconstruction,
+    encode_viewpoints,
+)
+from workers.perception.reconstructor import StereoReconstructor
+from workers.runtime.node import WorkerNode
+
+KIND = "perception"
+
+
+class PerceptionService:
+    """The perception handlers on wire frames, independent of zenoh."""
+
+    def __init__(self, arm: ArmDescription = DEFAULT_ARM, detector: Detector | None = None) -> None:
+        self.arm = arm
+        self.detector = detector or ColourShapeDetector()
+
+    def viewpoints(self, data: bytes) -> bytes:
+        t0 = time.perf_counter()
+        req, grid, visited = decode_viewpoints_request(data)
+        home = np.asarray(req.home)
+        if grid is None:
+            vps = initial_viewpoints(home, self.arm)[: req.count]
+            coverage = [0.0] * len(vps)
+        else:
+            hint = None if req.target_hint is None else np.asarray(req.target_hint)
+            vps, coverage = next_best_views(grid, home, visited, self.arm, req.count, hint)
+        return encode_viewpoints(vps, coverage, {"viewpoints_s": time.perf_counter() - t0})
+
+    def reconstruct(self, data: bytes) -> bytes:
+        req, views, visited = decode_reconstruct_request(data)
+        s = req.settings
+        t0 = time.perf_counter()
+        recon = StereoReconstructor()
+        cloud = recon.reconstruct(views)
+        t1 = time.perf_counter()
+        gs = GridSettings(lower=s.lower, upper=s.upper, voxel=s.voxel)
+        grid = build_grid(cloud, views, gs, visited, self.arm)
+        timings = {**recon.timings, "reconstruct_s": t1 - t0, "grid_s": time.perf_counter() - t1}
+        return encode_reconstruction(cloud, grid, timings)
+
+    def detect(self, data: bytes) -> bytes:
+        req, views, cloud, grid = decode_detect_request(data)
+        reply, _ = find_goal(
+            req.query, views, cloud, grid, self.detector, req.candidates, np.asarray(req.towards)
+        )
+        return encode_detection(reply)
+
+
+def serve(session: zenoh.Session, worker_id: str, arm: ArmDescription = DEFAULT_ARM) -> WorkerNode:
+    """Start serving on `session`; returns the node (call `.close()` to stop)."""
+    s = PerceptionService(arm)
+    handlers = {"viewpoints": s.viewpoints, "reconstruct": s.reconstruct, "detect": s.detect}
+    return WorkerNode(session, KIND, worker_id, handlers)
