@@ -83,6 +83,7 @@ def score_views(
                 s.misses.append(f"{lv.scene}: {phrase!r} missed")
                 continue
             best = found[0].mask
+            assert mask is not None
             if (best & mask).sum() >= on_object * best.sum():
                 s.tp += 1
             else:

@@ -35,9 +35,11 @@ SECTION = "perception"
 def true_surface(arm: PyBulletArm, views: list[CameraView], stride: int = 2) -> np.ndarray:
     """Points (N, 3) m on the surfaces the views see: the simulator's depth rendered at each
     view's pose (here the TRUE camera pose), back-projected from it."""
+    truth = arm.truth
+    assert truth is not None
     pts = []
     for v in views:
-        frame = arm.truth.render(v.T_world_cam)
+        frame = truth.render(v.T_world_cam)
         d = np.asarray(frame.depth, dtype=float)
         d[d >= 0.999 * arm.arm.camera.far] = np.nan
         p = backproject(v, np.nan_to_num(d))[::stride, ::stride]
@@ -59,6 +61,7 @@ def reconstruction_case(scene: str, seed: int) -> dict[str, float]:
             v = arm.capture()
             views.append(v)
             # the same frame as the truth sees it: true camera pose, true depth
+            assert arm.truth is not None
             T = arm.truth.true_camera_pose()
             truth_views.append(CameraView(v.rgb, T, v.K, v.stamp))
         surface = true_surface(arm, truth_views)
@@ -85,6 +88,7 @@ def localisation_case(scene: str, seed: int, goal: int) -> dict[str, Any]:
     with PyBulletArm() as arm:
         arm.reset(inst.scene, seed)
         run = perceive(arm, f"the {g.name}", np.asarray(inst.scene.home, dtype=float))
+        assert arm.truth is not None
         true_centre = np.asarray(arm.truth.goal_positions()[g.name])
     r = run.reply
     err = float(np.linalg.norm(np.asarray(r.target.position) - true_centre)) if r.target else None

@@ -32,6 +32,7 @@ def perceive_on_scene(
         home = np.asarray(inst.scene.home, dtype=float)
         recon = make_reconstructor(reconstructor, arm.truth if reconstructor == "oracle" else None)
         run = perceive(arm, goal, home, reconstructor=recon, max_rounds=rounds)
+        assert arm.truth is not None
         truth_goals = arm.truth.goal_positions()
     run.cloud.save_ply(out / "cloud.ply")
     run.grid.save(out / "grid.npz")

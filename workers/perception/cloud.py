@@ -17,8 +17,8 @@ class PointCloud:
     """`points` (N, 3) m world frame, `colors` (N, 3) uint8 RGB, `confidence` (N,) in [0, 1]."""
 
     points: Array
-    colors: NDArray[np.uint8]
-    confidence: NDArray[np.float32]
+    colors: np.ndarray  # (N, 3) uint8
+    confidence: np.ndarray  # (N,) float32
 
     def __post_init__(self) -> None:
         self.points = np.asarray(self.points, dtype=float).reshape(-1, 3)

@@ -127,8 +127,8 @@ def clean(
     col /= wsum[:, None]
     conf = np.minimum(1.0, wsum)
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    _, idx = pc.remove_statistical_outlier(nb_neighbors=neighbours, std_ratio=std)
-    idx = np.asarray(idx, dtype=np.int64)
+    _, kept = pc.remove_statistical_outlier(nb_neighbors=neighbours, std_ratio=std)
+    idx = np.asarray(kept, dtype=np.int64)
     return PointCloud(
         pts[idx], np.clip(col[idx], 0, 255).astype(np.uint8), conf[idx].astype(np.float32)
     )

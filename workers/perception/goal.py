@@ -57,7 +57,7 @@ def find_goal(
             query=query,
             label=q.label,
             detections=flat,
-            hint=None if hint is None else tuple(float(x) for x in hint),  # type: ignore[arg-type]
+            hint=None if hint is None else tuple(float(x) for x in hint),
             timings=timings,
         )
         return reply, per_view
@@ -72,7 +72,7 @@ def find_goal(
     timings["candidates_s"] = time.perf_counter() - t2
     target = Target(
         label=q.label,
-        position=tuple(float(x) for x in best.position),  # type: ignore[arg-type]
+        position=tuple(float(x) for x in best.position),
         radius=float(best.radius),
         confidence=float(best.confidence),
         n_views=len({v for v, _ in best.support}),

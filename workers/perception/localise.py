@@ -167,8 +167,8 @@ def _closest_point(
         P = w * (np.eye(3) - np.outer(d, d))
         A += P
         b += P @ c
-    x = np.linalg.lstsq(A, b, rcond=None)[0]
-    dist = np.array([np.linalg.norm((np.eye(3) - np.outer(d, d)) @ (x - c)) for c, d in rays])
+    x = np.asarray(np.linalg.lstsq(A, b, rcond=None)[0], dtype=float)
+    dist = np.array([_ray_distance(x, r) for r in rays], dtype=float)
     return x, dist
 
 

@@ -140,11 +140,11 @@ def encode_viewpoints_request(
     target_hint: Array | None = None,
 ) -> bytes:
     body = ViewpointsRequest(
-        home=tuple(float(x) for x in home),  # type: ignore[arg-type]
+        home=tuple(float(x) for x in home),
         count=count,
-        grid_origin=None if grid is None else tuple(grid.origin),  # type: ignore[arg-type]
+        grid_origin=None if grid is None else tuple(grid.origin),
         grid_voxel=None if grid is None else grid.voxel,
-        target_hint=None if target_hint is None else tuple(target_hint),  # type: ignore[arg-type]
+        target_hint=None if target_hint is None else tuple(target_hint),
     )
     arrays: dict[str, np.ndarray] = {}
     if grid is not None:
@@ -246,7 +246,7 @@ def encode_reconstruction(
     counts = np.bincount(grid.states.ravel(), minlength=3)
     body = ReconstructionReply(
         n_points=len(cloud),
-        grid_origin=tuple(grid.origin),  # type: ignore[arg-type]
+        grid_origin=tuple(grid.origin),
         grid_voxel=grid.voxel,
         counts={"unknown": int(counts[0]), "free": int(counts[1]), "occupied": int(counts[2])},
         timings=timings,
@@ -343,7 +343,7 @@ def encode_detect_request(
 ) -> bytes:
     body = DetectRequest(
         query=query,
-        grid_origin=tuple(grid.origin),  # type: ignore[arg-type]
+        grid_origin=tuple(grid.origin),
         grid_voxel=grid.voxel,
         candidates=candidates,
         **({} if towards is None else {"towards": tuple(towards)}),

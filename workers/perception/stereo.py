@@ -114,7 +114,7 @@ def pair_depth(
         h, w = a.rgb.shape[:2]
         return PairDepth(ref, other, np.full((h, w), np.nan, np.float32), baseline)
     num = min(num, int(room // 16) * 16)
-    sgbm = cv2.StereoSGBM_create(
+    sgbm = cv2.StereoSGBM_create(  # type: ignore[attr-defined]
         minDisparity=min_disp,
         numDisparities=num,
         blockSize=s.block,

@@ -124,7 +124,7 @@ def test_a_fault_in_any_driver_stops_all(make_arm, rig, home, fault):
         arm.reset("open")
 
 
-def test_stop_reaches_every_device(make_arm, rig, home):
+def test_stop_reaches_every_device(make_arm, rig, home, wait_for):
     arm = make_arm(joint_speed=1.0)
     stops = rig.plant.stops
     t, out = _actuate_in_thread(arm, _long_move(home))
@@ -134,7 +134,8 @@ def test_stop_reaches_every_device(make_arm, rig, home):
     t.join(timeout=10)
     rep = out["report"]
     assert rep.stopped and not rep.settled
-    assert rig.plant.stops > stops and "HOLD" in rig.regulator.requests[n:]
+    # the devices act on the stop asynchronously (their own loops): wait, do not race them
+    wait_for(lambda: rig.plant.stops > stops and "HOLD" in rig.regulator.requests[n:])
     assert [what for _, what in arm.stop_log] == ["stop"]
 
 

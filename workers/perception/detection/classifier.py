@@ -25,6 +25,7 @@ class RegionNet(nn.Module):
 
     def __init__(self, width: int = 24) -> None:
         super().__init__()
+        self.width = width
 
         def block(i: int, o: int) -> nn.Sequential:
             return nn.Sequential(

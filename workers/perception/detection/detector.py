@@ -48,7 +48,7 @@ class Detector(Protocol):
 
     name: str
 
-    def detect(self, image: NDArray[np.uint8], query: str | GoalQuery) -> list[Detection2D]: ...
+    def detect(self, image: np.ndarray, query: str | GoalQuery) -> list[Detection2D]: ...
 
 
 def _sig(x: float) -> float:
@@ -121,7 +121,7 @@ class ColourShapeDetector:
     threshold: float = 0.5
     name: str = "colour-shape"
 
-    def detect(self, image: NDArray[np.uint8], query: str | GoalQuery) -> list[Detection2D]:
+    def detect(self, image: np.ndarray, query: str | GoalQuery) -> list[Detection2D]:
         q = parse_query(query) if isinstance(query, str) else query
         if q.unknown:
             return []  # it names something this detector does not know: report nothing

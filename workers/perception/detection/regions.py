@@ -31,7 +31,7 @@ class Region:
         return int(self.mask.sum())
 
 
-def to_hsv(image: NDArray[np.uint8]) -> NDArray[np.float32]:
+def to_hsv(image: np.ndarray) -> NDArray[np.float32]:
     """HSV (H, W, 3): hue in degrees, saturation and value in 0..1."""
     hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV_FULL).astype(np.float32)
     hsv[..., 0] *= 360.0 / 256.0
@@ -53,7 +53,7 @@ def band_mask(hsv: NDArray[np.float32], band: ColourBand) -> NDArray[np.bool_]:
     )
 
 
-def silhouette_features(mask: NDArray[np.uint8]) -> dict[str, float]:
+def silhouette_features(mask: np.ndarray) -> dict[str, float]:
     """Shape descriptors of one region: `circularity` of its convex hull (1 for a disc),
     `elongation` (major / minor axis from second moments), `solidity` (area / hull area),
     `corners` (vertices of the simplified hull) and `rect_fill` (area / min-area rectangle)."""
@@ -80,14 +80,16 @@ def silhouette_features(mask: NDArray[np.uint8]) -> dict[str, float]:
 
 
 def crop_region(
-    image: NDArray[np.uint8], mask: NDArray[np.bool_], box: tuple[int, int, int, int]
+    image: np.ndarray, mask: NDArray[np.bool_], box: tuple[int, int, int, int]
 ) -> NDArray[np.float32]:
     """The square crop (4, CROP, CROP) around a region: its box grown by a quarter, RGB and mask."""
     x0, y0, x1, y1 = box
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     half = max(x1 - x0, y1 - y0) * 0.625 + 2
-    src = np.float32([[cx - half, cy - half], [cx + half, cy - half], [cx - half, cy + half]])
-    dst = np.float32([[0, 0], [CROP, 0], [0, CROP]])
+    src = np.array(
+        [[cx - half, cy - half], [cx + half, cy - half], [cx - half, cy + half]], np.float32
+    )
+    dst = np.array([[0, 0], [CROP, 0], [0, CROP]], np.float32)
     A = cv2.getAffineTransform(src, dst)
     rgb = cv2.warpAffine(image, A, (CROP, CROP), flags=cv2.INTER_AREA, borderValue=(0, 0, 0))
     m = cv2.warpAffine(mask.astype(np.uint8) * 255, A, (CROP, CROP), flags=cv2.INTER_AREA)
@@ -98,7 +100,7 @@ def crop_region(
 
 
 def propose(
-    image: NDArray[np.uint8],
+    image: np.ndarray,
     bands: tuple[str, ...],
     min_area: int = 40,
     max_fraction: float = 0.3,
@@ -111,9 +113,8 @@ def propose(
     kernel = np.ones((3, 3), np.uint8)
     out: list[Region] = []
     for band_name in bands:
-        m = band_mask(hsv, BANDS[band_name]).astype(np.uint8)
-        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, kernel)
-        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, kernel)
+        raw = band_mask(hsv, BANDS[band_name]).astype(np.uint8)
+        m = cv2.morphologyEx(cv2.morphologyEx(raw, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE, kernel)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
         for k in range(1, n):
             x, y, w, h, area = (int(v) for v in stats[k])

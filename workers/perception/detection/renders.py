@@ -56,7 +56,9 @@ def scene_views(
     rng = np.random.default_rng(seed)
     with PyBulletArm() as arm:
         arm.reset(inst.scene, seed)
-        names = arm.truth.body_names()
+        truth = arm.truth
+        assert truth is not None
+        names = truth.body_names()
         goal_names = set(inst.goal_names)
         for goal in inst.goals:
             centre = np.asarray(goal.shape.position, dtype=float)
@@ -69,7 +71,7 @@ def scene_views(
                     [np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el)]
                 )
                 T = look_at(eye, centre, rng.uniform(-0.5, 0.5))
-                frame = arm.truth.render(T)
+                frame = truth.render(T)
                 seg = np.asarray(frame.segmentation)
                 masks = {
                     names[int(b)]: seg == b

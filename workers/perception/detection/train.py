@@ -94,7 +94,7 @@ def train(
 def save(net: RegionNet, path: Path, report: dict[str, float]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-    state["_width"] = torch.tensor(net.head[2].in_features // (4 * 16))
+    state["_width"] = torch.tensor(net.width)
     torch.save(state, path)
     path.with_suffix(".json").write_text(json.dumps(report, indent=2))
 
