@@ -124,3 +124,29 @@ def unpack_info(data: bytes) -> BackendInfo:
         upper=_need(a, "upper", (9,)),
         note=str(body.get("note", "")),
     )
+
+
+def pack_state(pose: TipPose, joints: JointState, event: str) -> bytes:
+    """The arm's state publication: `event` ("idle", "reset", "moved", "stopped"), the sensed
+    tip pose and the joint state."""
+    return pack(
+        "arm_state",
+        {"event": event, "stamp": pose.stamp},
+        {
+            "T_world_tip": pose.T_world_tip,
+            "positions": joints.positions,
+            "velocities": joints.velocities,
+            "pressures": joints.pressures,
+        },
+    )
+
+
+def unpack_state(data: bytes) -> tuple[str, TipPose, JointState]:
+    body, a = expect(data, "arm_state")
+    pose = TipPose(T_world_tip=_need(a, "T_world_tip", (4, 4)), stamp=float(body["stamp"]))
+    joints = JointState(
+        positions=_need(a, "positions", (6,)),
+        velocities=_need(a, "velocities", (6,)),
+        pressures=_need(a, "pressures", (3,)),
+    )
+    return str(body["event"]), pose, joints

@@ -2,11 +2,15 @@
 
 Verbs run on zenoh's callback threads, so `stop` is answered while an `actuate` is still
 settling; one motion at a time per arm (a second `actuate` or `reset` during a motion is
-refused with a clear error rather than queued)."""
+refused with a clear error rather than queued). The arm's state (sensed tip pose and joint
+state) is published on hyreach/arm/<arm_id>/state after every reset, motion and stop, and every
+`STATE_PERIOD` seconds while the arm is idle."""
 
 from __future__ import annotations
 
+import logging
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -23,17 +27,38 @@ from workers.arm.messages import (
     pack_joints,
     pack_pose,
     pack_report,
+    pack_state,
     pack_view,
 )
 from workers.runtime.node import WorkerNode
+
+log = logging.getLogger(__name__)
 
 
 class ArmService:
     """The verb handlers around one backend (independent of zenoh)."""
 
-    def __init__(self, backend: ArmBackend) -> None:
+    def __init__(self, backend: ArmBackend, publish: Callable[[bytes], None] | None = None) -> None:
         self.backend = backend
         self._motion = threading.Lock()
+        self._publish = publish
+
+    def publish_state(self, event: str) -> None:
+        """Publish the current state (no-op without a publisher; never raises)."""
+        if self._publish is None:
+            return
+        try:
+            self._publish(pack_state(self.backend.read_pose(), self.backend.joint_state(), event))
+        except Exception as exc:  # a state publication must never break a verb
+            log.warning("arm state publication failed: %s", exc)
+
+    def publish_if_idle(self) -> None:
+        """The periodic publication: only when no motion holds the arm."""
+        if self._motion.acquire(blocking=False):
+            try:
+                self.publish_state("idle")
+            finally:
+                self._motion.release()
 
     def _exclusive(self, what: str) -> threading.Lock:
         if not self._motion.acquire(blocking=False):
@@ -58,7 +83,9 @@ class ArmService:
             raise WireError("reset needs 'scene': a built-in name, a path, or a scene object")
         lock = self._exclusive("reset")
         try:
-            return pack_pose(self.backend.reset(scene, seed))
+            out = pack_pose(self.backend.reset(scene, seed))
+            self.publish_state("reset")
+            return out
         finally:
             lock.release()
 
@@ -69,7 +96,9 @@ class ArmService:
             raise WireError("actuate needs an array 'u' of 9 actuations")
         lock = self._exclusive("actuate")
         try:
-            return pack_report(self.backend.actuate(np.asarray(u, dtype=float)))
+            report = self.backend.actuate(np.asarray(u, dtype=float))
+            self.publish_state("stopped" if report.stopped else "moved")
+            return pack_report(report)
         finally:
             lock.release()
 
@@ -87,10 +116,46 @@ class ArmService:
         return pack("stopped", {})
 
 
-def serve_arm(session: zenoh.Session, arm_id: str, backend: ArmBackend) -> WorkerNode:
+STATE_PERIOD = 1.0  # s between idle state publications
+
+
+def state_key(arm_id: str) -> str:
+    return f"hyreach/{KIND}/{arm_id}/state"
+
+
+class ArmNode(WorkerNode):
+    """A worker node that also publishes the arm's state periodically until closed."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        arm_id: str,
+        service: ArmService,
+        handlers: dict,
+        period: float,
+    ) -> None:
+        super().__init__(session, KIND, arm_id, handlers)
+        self._service = service
+        self._halt = threading.Event()
+        self._ticker = threading.Thread(target=self._tick, args=(period,), daemon=True)
+        self._ticker.start()
+
+    def _tick(self, period: float) -> None:
+        while not self._halt.wait(period):
+            self._service.publish_if_idle()
+
+    def close(self) -> None:
+        self._halt.set()
+        super().close()
+
+
+def serve_arm(
+    session: zenoh.Session, arm_id: str, backend: ArmBackend, period: float = STATE_PERIOD
+) -> WorkerNode:
     """Serve `backend` as arm `arm_id`: verbs on hyreach/arm/<arm_id>/<verb>, liveliness token
-    hyreach/workers/arm/<arm_id>."""
-    s = ArmService(backend)
+    hyreach/workers/arm/<arm_id>, state publications on hyreach/arm/<arm_id>/state."""
+    publisher = session.declare_publisher(state_key(arm_id))
+    s = ArmService(backend, lambda data: publisher.put(data))
     handlers = {
         "describe": s.describe,
         "reset": s.reset,
@@ -100,4 +165,4 @@ def serve_arm(session: zenoh.Session, arm_id: str, backend: ArmBackend) -> Worke
         "capture": s.capture,
         "stop": s.stop,
     }
-    return WorkerNode(session, KIND, arm_id, handlers)
+    return ArmNode(session, arm_id, s, handlers, period)
