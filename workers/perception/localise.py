@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
@@ -81,22 +82,58 @@ def fit_sphere(points: Array) -> tuple[Array, float]:
     return c, r
 
 
+def silhouette_radius(view: CameraView, det: Detection2D, depth: float) -> float:
+    """The object's radius (m) from the circle enclosing its mask at `depth` m: partial
+    occlusion shrinks a mask's area much more than its enclosing circle."""
+    ys, xs = np.nonzero(det.mask)
+    if len(xs) < 3:
+        return 0.0
+    (_, _), r_px = cv2.minEnclosingCircle(np.stack([xs, ys], axis=1).astype(np.float32))
+    return float(r_px) * depth / float(view.K[0, 0])
+
+
+def fit_sphere_radius(points: Array, radius: float, start: Array, iterations: int = 20) -> Array:
+    """Centre (3,) of the sphere of known `radius` m best fitting points (N, 3) in the least
+    squares of |p - c| - radius (Gauss-Newton from `start`)."""
+    c = np.asarray(start, dtype=float).copy()
+    for _ in range(iterations):
+        d = points - c
+        n = np.linalg.norm(d, axis=1)
+        n = np.maximum(n, 1e-9)
+        r = n - radius
+        J = -d / n[:, None]
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        c += step
+        if np.linalg.norm(step) < 1e-5:
+            break
+    return c
+
+
 def _centre(
-    points: Array, views: list[CameraView], seen_from: list[int], round_: bool
+    points: Array,
+    views: list[CameraView],
+    seen_from: list[int],
+    round_: bool,
+    radius: float,
 ) -> tuple[Array, float]:
+    """Centre and radius of an object from its visible surface points (N, 3) seen from
+    `seen_from` views, given its silhouette `radius` (m, 0 when unknown): a sphere of that
+    radius fitted to the points (round categories), else the visible centroid pushed back
+    along the viewing direction by half the radius."""
     core = points
     if len(points) > 20:  # trim the farthest 10 % (mask bleed)
         d = np.linalg.norm(points - np.median(points, axis=0), axis=1)
         core = points[d <= np.percentile(d, 90)]
     extent = float(np.percentile(np.linalg.norm(core - core.mean(axis=0), axis=1), 95))
+    r = radius if radius > 0 else extent
     view_dir = np.mean([core.mean(axis=0) - views[i].T_world_cam[:3, 3] for i in seen_from], axis=0)
     view_dir /= np.linalg.norm(view_dir) or 1.0
-    fallback = core.mean(axis=0) + view_dir * 0.5 * extent
-    if round_ and len(core) >= 20:
-        c, r = fit_sphere(core)
-        if 0.6 * extent <= r <= 2.0 * extent + 0.005 and np.linalg.norm(c - fallback) < 2 * extent:
+    pushed = core.mean(axis=0) + view_dir * 0.5 * r
+    if round_ and len(core) >= 10:
+        c = fit_sphere_radius(core, r, pushed)
+        if np.linalg.norm(c - pushed) < 1.5 * r:
             return c, r
-    return fallback, extent
+    return pushed, r
 
 
 def locate(
@@ -131,7 +168,14 @@ def locate(
     for members in clusters:
         pts = np.concatenate([items[k][2] for k in members])
         seen = sorted({items[k][0] for k in members})
-        centre, radius = _centre(pts, views, seen, query.spec.shape == "round")
+        sil = 0.0
+        for k in members:
+            vi, di, vpts, _ = items[k]
+            depth = float(
+                np.median((vpts - views[vi].T_world_cam[:3, 3]) @ views[vi].T_world_cam[:3, 2])
+            )
+            sil = max(sil, silhouette_radius(views[vi], detections[vi][di], depth))
+        centre, radius = _centre(pts, views, seen, query.spec.shape == "round", sil)
         if not lo * 0.6 <= radius <= hi * 1.3:
             continue
         score = float(np.mean([items[k][3] for k in members]))
@@ -211,8 +255,8 @@ def _triangulated(
         vi, di, (c, _) = items[k]
         det = detections[vi][di]
         depth = float((x - c) @ views[vi].T_world_cam[:3, 2])
-        radii.append(np.sqrt(det.area / np.pi) * depth / views[vi].K[0, 0])
-    radius = float(np.median(radii))
+        radii.append(silhouette_radius(views[vi], det, depth))
+    radius = float(np.max(radii))
     if not lo * 0.6 <= radius <= hi * 1.3:
         return []
     seen = {items[k][0] for k in members}
