@@ -289,7 +289,7 @@ def main() -> None:
     plan = planning_bench(4 if args.quick else 12, tmp)
     flags = " --oracle-perception" if args.oracle_perception else ""
     who = (
-        "the oracle perception worker (an ablation: (ground-truth grid and goal; the service, "
+        "the oracle perception worker (an ablation: ground-truth grid and goal; the service, "
         "planning and control are real)"
         if args.oracle_perception
         else "the real perception worker (RGB stereo, detection)"
