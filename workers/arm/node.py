@@ -3,8 +3,8 @@
 Verbs run on zenoh's callback threads, so `stop` is answered while an `actuate` is still
 settling; one motion at a time per arm (a second `actuate` or `reset` during a motion is
 refused with a clear error rather than queued). The arm's state (sensed tip pose and joint
-state) is published on hyreach/arm/<arm_id>/state after every reset, motion and stop, and every
-`STATE_PERIOD` seconds while the arm is idle."""
+state) is published on hyreach/arm/<arm_id>/state after every reset, motion and stop, and
+repeated every `STATE_PERIOD` seconds as a heartbeat (without a new sensor reading)."""
 
 from __future__ import annotations
 
@@ -18,6 +18,7 @@ import zenoh
 
 from hyreach.errors import BackendError
 from hyreach.scene.schema import Scene
+from hyreach.state import JointState, TipPose
 from hyreach.wire import WireError, pack
 from sim_backend.protocol import ArmBackend
 from workers.arm.messages import (
@@ -42,23 +43,28 @@ class ArmService:
         self.backend = backend
         self._motion = threading.Lock()
         self._publish = publish
+        self._last: tuple[TipPose, JointState] | None = None
 
     def publish_state(self, event: str) -> None:
         """Publish the current state (no-op without a publisher; never raises)."""
         if self._publish is None:
             return
         try:
-            self._publish(pack_state(self.backend.read_pose(), self.backend.joint_state(), event))
+            pose, joints = self.backend.read_pose(), self.backend.joint_state()
+            self._last = (pose, joints)
+            self._publish(pack_state(pose, joints, event))
         except Exception as exc:  # a state publication must never break a verb
             log.warning("arm state publication failed: %s", exc)
 
-    def publish_if_idle(self) -> None:
-        """The periodic publication: only when no motion holds the arm."""
-        if self._motion.acquire(blocking=False):
-            try:
-                self.publish_state("idle")
-            finally:
-                self._motion.release()
+    def publish_idle(self) -> None:
+        """The periodic publication: the last state again, marked idle. It reads no sensor, so
+        the tracker's readings (and a simulator's noise draws) stay the verbs' own."""
+        if self._publish is None or self._last is None:
+            return
+        try:
+            self._publish(pack_state(*self._last, "idle"))
+        except Exception as exc:
+            log.warning("arm state publication failed: %s", exc)
 
     def _exclusive(self, what: str) -> threading.Lock:
         if not self._motion.acquire(blocking=False):
@@ -142,7 +148,7 @@ class ArmNode(WorkerNode):
 
     def _tick(self, period: float) -> None:
         while not self._halt.wait(period):
-            self._service.publish_if_idle()
+            self._service.publish_idle()
 
     def close(self) -> None:
         self._halt.set()
