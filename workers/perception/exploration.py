@@ -46,15 +46,6 @@ def camera_of(u: Array, arm: ArmDescription) -> Array:
     return T
 
 
-def fixation_point(
-    home: Array, arm: ArmDescription, settings: ExplorationSettings | None = None
-) -> Array:
-    """The point (3,) m the initial views look at: `fixation` m ahead of the home camera."""
-    s = settings or ExplorationSettings()
-    T0 = camera_of(np.asarray(home, dtype=float), arm)[0]
-    return T0[:3, 3] + T0[:3, 2] * s.fixation
-
-
 def look_ik(
     u0: Array,
     position: Array,

@@ -19,13 +19,11 @@ from workers.perception.detection.detector import Detection2D, Detector
 from workers.perception.detection.query import parse_query
 from workers.perception.exploration import (
     ExplorationSettings,
-    fixation_point,
     initial_viewpoints,
     next_best_views,
 )
 from workers.perception.goal import find_goal
 from workers.perception.grid_builder import GridSettings, build_grid
-from workers.perception.localise import ray_hint
 from workers.perception.messages import DetectionReply
 from workers.perception.reconstructor import Reconstructor, StereoReconstructor
 
@@ -42,18 +40,6 @@ class PerceptionRun:
     detections: list[list[Detection2D]]
     rounds: int
     timings: dict[str, float] = field(default_factory=dict)
-
-
-def _hint(
-    views: list[CameraView], per_view: list[list[Detection2D]], towards: Array
-) -> Array | None:
-    """Where the best detection that could not be located points (see `ray_hint`), if any."""
-    best = max(
-        ((d.score, i, d) for i, ds in enumerate(per_view) for d in ds),
-        default=None,
-        key=lambda x: x[0],
-    )
-    return None if best is None else ray_hint(views[best[1]], best[2], towards)
 
 
 def capture_at(arm: ArmBackend, actuations: Array) -> tuple[list[CameraView], list[Array]]:
@@ -101,7 +87,7 @@ def perceive(
             break
         rounds += 1
         t5 = time.perf_counter()
-        hint = _hint(views, per_view, fixation_point(home, arm.arm, exploration))
+        hint = None if reply.hint is None else np.asarray(reply.hint)
         more, _ = next_best_views(grid, home, visited, arm.arm, nbv_count, hint, seed=rounds)
         if len(more) == 0:
             break
