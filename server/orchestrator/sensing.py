@@ -127,17 +127,23 @@ async def detect(ctx: JobContext, scene: Scene) -> DetectionReply:
 
 async def find_goal(ctx: JobContext, arm: ArmLink, scene: Scene) -> DetectionReply:
     """Explore, reconstruct and detect until the goal is found, with at most
-    `explore_rounds` extra rounds of next-best views; then FAILED "goal not found"."""
+    `explore_rounds` extra rounds of next-best views; then FAILED "goal not found". A goal
+    found but not confirmed (perception's `hint`) gets one round of views aimed at it."""
     opts = ctx.request.options
     await explore(ctx, arm, scene, opts.views)
+    found: DetectionReply | None = None
     for round_ in range(opts.explore_rounds + 1):
         await reconstruct(ctx, scene)
         rep = await detect(ctx, scene)
         if rep.found and (rep.candidates or rep.touch):
-            return rep
+            if rep.hint is None or found is not None:
+                return rep  # confirmed, or already looked again once
+            found = rep
         if round_ == opts.explore_rounds or len(scene.views) >= MAX_VIEWS:
             break
         await explore(ctx, arm, scene, opts.extra_views, round_ + 1, rep.hint)
+    if found is not None:
+        return found
     raise ReachFailedError(
         f"goal not found: {ctx.request.goal!r} was not seen in {len(scene.views)} views"
     )

@@ -163,10 +163,11 @@ def next_best_views(
     candidates: int = 64,
     seed: int = 0,
 ) -> tuple[Array, list[float]]:
-    """Up to `count` further viewpoints (M, 9) and the unknown voxels each would newly see,
-    greedily: candidate cameras in the ball of `nbv_region` m around the home camera, each
-    looking at `target_hint` or at a frontier voxel (unknown, next to free space) ahead of the
-    arm, scored by `visible_unknown`; a chosen view's cells are counted as seen for the next."""
+    """Up to `count` further viewpoints (M, 9) and their scores, greedily: candidate cameras in
+    the ball of `nbv_region` m around the home camera, each looking at `target_hint` or at a
+    frontier voxel (unknown, next to free space) ahead of the arm, scored by `visible_unknown`
+    (times 0.2 + `target_sight` with a hint: a view that sees the target past what occludes it
+    counts six times one that does not); a chosen view's cells count as seen for the next."""
     s = settings or ExplorationSettings()
     home = np.asarray(home, dtype=float)
     rng = np.random.default_rng(seed)
@@ -200,8 +201,16 @@ def next_best_views(
     work = OccupancyGrid(grid.states.copy(), grid.origin, grid.voxel)
     chosen: list[Array] = []
     gains: list[float] = []
+    sight = (
+        np.ones(len(pool))
+        if target_hint is None
+        else np.array([0.2 + target_sight(grid, T[:3, 3], target_hint) for _, T, _ in pool])
+    )
     while len(chosen) < count and pool:
-        scores = [visible_unknown(work, T, K, size, roi=roi) for _, T, _ in pool]
+        scores = [
+            (1 + visible_unknown(work, T, K, size, roi=roi)) * w
+            for (_, T, _), w in zip(pool, sight, strict=True)
+        ]
         best = int(np.argmax(scores))
         if scores[best] == 0:
             break
@@ -213,8 +222,30 @@ def next_best_views(
             if len(chosen) < count:
                 chosen.append(partner)  # stereo partners: what the new view sees gets depth
                 gains.append(0.0)
-        pool = [(v, Tv, lv) for v, Tv, lv in pool if np.linalg.norm(Tv[:3, 3] - T[:3, 3]) >= 0.04]
+        sight = np.delete(sight, best)
+        keep = [
+            i for i, (_, Tv, _) in enumerate(pool) if np.linalg.norm(Tv[:3, 3] - T[:3, 3]) >= 0.04
+        ]
+        pool, sight = [pool[i] for i in keep], sight[keep]
     return (np.array(chosen) if chosen else np.zeros((0, 9))), gains
+
+
+def target_sight(grid: OccupancyGrid, camera: Array, target: Array, radius: float = 0.03) -> float:
+    """The share [0, 1] of sight lines from `camera` (3,) m to nine points of a ball of
+    `radius` m at `target` (3,) m (its centre and eight points on a smaller sphere) that meet
+    no occupied voxel before the ball (unknown voxels do not block: they may be free)."""
+    offsets = np.vstack([np.zeros(3), 0.6 * radius * _CUBE_DIRS])
+    ends = np.asarray(target, float) + offsets
+    d = ends - np.asarray(camera, float)
+    length = np.linalg.norm(d, axis=1)
+    t = np.arange(grid.voxel, 1.0, grid.voxel / 2)[None, :]
+    reach = (length - radius)[:, None]
+    pts = camera + (d / length[:, None])[:, None, :] * np.minimum(t, reach)[..., None]
+    hit = (grid.lookup(pts) == OCCUPIED) & (t < reach)
+    return float((~hit.any(axis=1)).mean())
+
+
+_CUBE_DIRS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) / np.sqrt(3)
 
 
 def _stereo_partners(

@@ -77,6 +77,7 @@ def find_goal(
         confidence=float(best.confidence),
         n_views=len({v for v, _ in best.support}),
         n_points=len(best.points),
+        confirmed=best.confirmed,
     )
     reply = DetectionReply(
         found=True,
@@ -86,6 +87,7 @@ def find_goal(
         candidates=near,
         touch=touch,
         detections=flat,
+        hint=None if best.confirmed else target.position,
         timings=timings,
     )
     return reply, per_view

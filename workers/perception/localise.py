@@ -24,18 +24,29 @@ from workers.perception.detection.query import GoalQuery
 from workers.perception.detection.regions import band_mask, to_hsv
 from workers.perception.detection.vocabulary import BANDS
 from workers.perception.fusion import project
+from workers.perception.shapes import largest_cluster, round_centre, upright_centre
+from workers.perception.silhouettes import (
+    SilhouetteRay,
+    closest_point,
+    ray_distance,
+    silhouette_ray,
+    sphere_from_silhouettes,
+)
 
 
 @dataclass(frozen=True)
 class Located:
     """One object hypothesis: centre `position` (3,) m, `radius` m, `confidence` [0, 1], the
-    detections (view, index) that support it and its surface points (N, 3)."""
+    detections (view, index) that support it, its surface points (N, 3), and whether its centre
+    is `confirmed` (seen well enough that more views would not move it much: complete
+    silhouettes from directions 8 degrees or more apart, or surface points from 3+ views)."""
 
     position: Array
     radius: float
     confidence: float
     support: tuple[tuple[int, int], ...]
     points: Array
+    confirmed: bool = False
 
 
 def surface_points(
@@ -72,16 +83,6 @@ def surface_points(
     return cloud.points[idx[visible]]
 
 
-def fit_sphere(points: Array) -> tuple[Array, float]:
-    """Least-squares sphere (centre (3,), radius) through points (N >= 4, 3)."""
-    A = np.c_[2 * points, np.ones(len(points))]
-    b = (points**2).sum(axis=1)
-    sol, *_ = np.linalg.lstsq(A, b, rcond=None)
-    c = sol[:3]
-    r = float(np.sqrt(max(sol[3] + c @ c, 0.0)))
-    return c, r
-
-
 def silhouette_radius(view: CameraView, det: Detection2D, depth: float) -> float:
     """The object's radius (m) from the circle enclosing its mask at `depth` m: partial
     occlusion shrinks a mask's area much more than its enclosing circle."""
@@ -92,48 +93,35 @@ def silhouette_radius(view: CameraView, det: Detection2D, depth: float) -> float
     return float(r_px) * depth / float(view.K[0, 0])
 
 
-def fit_sphere_radius(points: Array, radius: float, start: Array, iterations: int = 20) -> Array:
-    """Centre (3,) of the sphere of known `radius` m best fitting points (N, 3) in the least
-    squares of |p - c| - radius (Gauss-Newton from `start`)."""
-    c = np.asarray(start, dtype=float).copy()
-    for _ in range(iterations):
-        d = points - c
-        n = np.linalg.norm(d, axis=1)
-        n = np.maximum(n, 1e-9)
-        r = n - radius
-        J = -d / n[:, None]
-        step = np.linalg.lstsq(J, -r, rcond=None)[0]
-        c += step
-        if np.linalg.norm(step) < 1e-5:
-            break
-    return c
-
-
 def _centre(
     points: Array,
+    scene_points: Array,
     views: list[CameraView],
     seen_from: list[int],
-    round_: bool,
+    shape: str,
     radius: float,
-) -> tuple[Array, float]:
-    """Centre and radius of an object from its visible surface points (N, 3) seen from
-    `seen_from` views, given its silhouette `radius` (m, 0 when unknown): a sphere of that
-    radius fitted to the points (round categories), else the visible centroid pushed back
-    along the viewing direction by half the radius."""
-    core = points
-    if len(points) > 20:  # trim the farthest 10 % (mask bleed)
-        d = np.linalg.norm(points - np.median(points, axis=0), axis=1)
-        core = points[d <= np.percentile(d, 90)]
+) -> tuple[Array, float, float]:
+    """Centre, radius (horizontal for upright objects) and enclosing radius (m) of an object
+    from its visible surface points (N, 3) seen from `seen_from` views, given its silhouette
+    `radius` (m, 0 when unknown): a sphere fit for round categories, the top face over its
+    support for upright ones (cylinders, boxes), else the visible centroid pushed back along
+    the viewing direction by half the radius."""
+    core = largest_cluster(points)
+    if len(core) > 20:  # trim the farthest 10 % (mask bleed)
+        d = np.linalg.norm(core - np.median(core, axis=0), axis=1)
+        core = core[d <= np.percentile(d, 90)]
     extent = float(np.percentile(np.linalg.norm(core - core.mean(axis=0), axis=1), 95))
     r = radius if radius > 0 else extent
     view_dir = np.mean([core.mean(axis=0) - views[i].T_world_cam[:3, 3] for i in seen_from], axis=0)
     view_dir /= np.linalg.norm(view_dir) or 1.0
-    pushed = core.mean(axis=0) + view_dir * 0.5 * r
-    if round_ and len(core) >= 10:
-        c = fit_sphere_radius(core, r, pushed)
-        if np.linalg.norm(c - pushed) < 1.5 * r:
-            return c, r
-    return pushed, r
+    if shape == "round" and len(core) >= 10:
+        return round_centre(core, r, view_dir), r, r
+    if shape in ("cylinder", "box"):
+        up = upright_centre(core, scene_points, r)
+        if up is not None:
+            centre, r_xy, height = up
+            return centre, r_xy, float(np.hypot(r_xy, 0.5 * height))
+    return core.mean(axis=0) + view_dir * 0.5 * r, r, r
 
 
 def locate(
@@ -175,15 +163,19 @@ def locate(
                 np.median((vpts - views[vi].T_world_cam[:3, 3]) @ views[vi].T_world_cam[:3, 2])
             )
             sil = max(sil, silhouette_radius(views[vi], detections[vi][di], depth))
-        centre, radius = _centre(pts, views, seen, query.spec.shape == "round", sil)
-        if not lo * 0.6 <= radius <= hi * 1.3:
+        centre, radius, size = _centre(pts, cloud.points, views, seen, query.spec.shape, sil)
+        confirmed = len(seen) >= 3 and len(pts) >= 30
+        if query.spec.shape == "round":
+            centre, radius, sil_ok = refine_round(centre, radius, views, detections)
+            size, confirmed = radius, confirmed or sil_ok
+        if not lo * 0.6 <= size <= hi * 1.3:
             continue
         score = float(np.mean([items[k][3] for k in members]))
         confidence = score * min(1.0, len(seen) / max(3.0, 0.5 * len(views)))
         support = tuple((items[k][0], items[k][1]) for k in members)
-        out.append(Located(centre, radius, confidence, support, pts))
+        out.append(Located(centre, radius, confidence, support, pts, confirmed))
     if not out:
-        out = _triangulated(views, detections, lo, hi)
+        out = _triangulated(views, detections, lo, hi, query.spec.shape != "elongated")
     out.sort(key=lambda t: -t.confidence)
     if query.spatial and len(out) > 1:
         out = _spatial_order(out, query.spatial)
@@ -196,74 +188,81 @@ def _centroid_ray(view: CameraView, det: Detection2D) -> tuple[Array, Array]:
     return view.T_world_cam[:3, 3], d / np.linalg.norm(d)
 
 
-def _ray_distance(x: Array, ray: tuple[Array, Array]) -> float:
-    c, d = ray
-    return float(np.linalg.norm((np.eye(3) - np.outer(d, d)) @ (x - c)))
-
-
-def _closest_point(
-    rays: list[tuple[Array, Array]], weights: list[float] | None = None
-) -> tuple[Array, Array]:
-    """Weighted least-squares point (3,) nearest to the rays, and each ray's distance to it."""
-    A = np.zeros((3, 3))
-    b = np.zeros(3)
-    for (c, d), w in zip(rays, weights or [1.0] * len(rays), strict=True):
-        P = w * (np.eye(3) - np.outer(d, d))
-        A += P
-        b += P @ c
-    x = np.asarray(np.linalg.lstsq(A, b, rcond=None)[0], dtype=float)
-    dist = np.array([_ray_distance(x, r) for r in rays], dtype=float)
-    return x, dist
-
-
 def _triangulated(
     views: list[CameraView],
     detections: list[list[Detection2D]],
     lo: float,
     hi: float,
+    compact: bool,
     tolerance: float = 0.015,
 ) -> list[Located]:
     """The fallback when no detection has reconstructed points (a smooth object seen by few
-    views): intersect the rays through the detections' mask centroids (a sphere's silhouette
-    centroid lies on the ray to its centre), keeping the largest set of detections from
-    different views whose rays pass within `tolerance` m of one point; its radius from the
-    mask area at that depth."""
+    views): the largest set of detections from different views whose enclosing-circle rays pass
+    within `tolerance` m of one point, their closest point and the silhouettes' size there; for
+    a `compact` object (not elongated: the centre of its silhouette's enclosing circle lies near
+    the ray to its centre, as a sphere's does) refined by its complete silhouettes
+    (`refine_round`)."""
     items = [
-        (vi, di, _centroid_ray(views[vi], d))
+        (vi, di, ray)
         for vi, ds in enumerate(detections)
         for di, d in enumerate(ds)
+        if (ray := silhouette_ray(views[vi], d)) is not None
     ]
-    area = [detections[vi][di].area for vi, di, _ in items]
     sets: list[tuple[float, list[int]]] = []
     for a in range(len(items)):
         for b in range(a + 1, len(items)):
             if items[a][0] == items[b][0]:
                 continue
-            x, _ = _closest_point([items[a][2], items[b][2]])
-            members = [k for k, it in enumerate(items) if _ray_distance(x, it[2]) < tolerance]
+            x = closest_point([items[a][2], items[b][2]], [1.0, 1.0])
+            members = [k for k, it in enumerate(items) if ray_distance(x, it[2]) < tolerance]
             if len({items[k][0] for k in members}) >= 2:
-                sets.append((float(sum(area[k] for k in members)), members))
+                sets.append((float(sum(items[k][2].area for k in members)), members))
     # the set with the most silhouette pixels behind it whose refined point still fits
     for _, members in sorted(sets, key=lambda t: -t[0]):
-        x, dist = _closest_point([items[k][2] for k in members], [area[k] for k in members])
-        if dist.max() <= tolerance:
+        rays = [items[k][2] for k in members]
+        x = closest_point(rays, [r.area for r in rays])
+        if max(ray_distance(x, r) for r in rays) <= tolerance:
             break
     else:
         return []
-    radii = []
-    for k in members:
-        vi, di, (c, _) = items[k]
-        det = detections[vi][di]
-        depth = float((x - c) @ views[vi].T_world_cam[:3, 2])
-        radii.append(silhouette_radius(views[vi], det, depth))
-    radius = float(np.max(radii))
+    radius = float(max(np.linalg.norm(x - r.origin) * np.sin(r.alpha) for r in rays))
+    confirmed = False
+    if compact:
+        x, radius, confirmed = refine_round(x, radius, views, detections)
     if not lo * 0.6 <= radius <= hi * 1.3:
         return []
     seen = {items[k][0] for k in members}
     score = float(np.mean([detections[items[k][0]][items[k][1]].score for k in members]))
     confidence = 0.8 * score * min(1.0, len(seen) / max(3.0, 0.5 * len(views)))
     support = tuple((items[k][0], items[k][1]) for k in members)
-    return [Located(x, radius, confidence, support, np.zeros((0, 3)))]
+    return [Located(x, radius, confidence, support, np.zeros((0, 3)), confirmed)]
+
+
+def refine_round(
+    centre: Array, radius: float, views: list[CameraView], detections: list[list[Detection2D]]
+) -> tuple[Array, float, bool]:
+    """A round object's centre (3,) and radius (m), and whether complete silhouettes confirm
+    them: where its complete silhouettes' rays meet (`sphere_from_silhouettes`) when two or
+    more do, else the given estimate. The masks used are those (one per view) whose
+    enclosing-circle ray passes within two radii of `centre`."""
+    used: list[tuple[CameraView, Detection2D, SilhouetteRay]] = []
+    for view, dets in zip(views, detections, strict=True):
+        near = [
+            (ray_distance(centre, ray), d, ray)
+            for d in dets
+            if (ray := silhouette_ray(view, d)) is not None
+        ]
+        near = [t for t in near if t[0] < 2 * radius]
+        if near:
+            _, det, ray = min(near, key=lambda t: t[0])
+            used.append((view, det, ray))
+    if len(used) < 2:
+        return centre, radius, False
+    fit = sphere_from_silhouettes([u[2] for u in used])
+    if fit is None:
+        return centre, radius, False
+    x, r, spread = fit
+    return x, r, spread >= np.radians(8.0)
 
 
 def _spatial_order(found: list[Located], spatial: tuple[tuple[int, int], ...]) -> list[Located]:

@@ -280,7 +280,8 @@ class Detection(BaseModel):
 
 class Target(BaseModel):
     """The goal object in 3-D: centre `position` (m, world), `radius` (m), `confidence` [0, 1],
-    from `n_views` views and `n_points` cloud points."""
+    from `n_views` views and `n_points` cloud points; `confirmed` when more views would not
+    move it much (see `workers.perception.localise.Located`)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -290,6 +291,7 @@ class Target(BaseModel):
     confidence: float
     n_views: int
     n_points: int
+    confirmed: bool = False
 
 
 class DetectRequest(BaseModel):
@@ -328,7 +330,9 @@ class DetectionReply(BaseModel):
     touch: list[GoalCandidate] = Field(default_factory=list)
     detections: list[Detection] = Field(default_factory=list)
     hint: Vec3 | None = Field(
-        None, description="not found but seen: where to look next (m), for target_hint"
+        None,
+        description="where further views should look (m, for target_hint): the goal was seen but"
+        " not located, or located but not confirmed; None when more views would not help",
     )
     timings: dict[str, float] = Field(default_factory=dict)
 

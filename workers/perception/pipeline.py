@@ -63,7 +63,8 @@ def perceive(
     max_rounds: int = 2,
     nbv_count: int = 6,
 ) -> PerceptionRun:
-    """Run perception for `query` from `home` (9,) and return the arm to home afterwards."""
+    """Run perception for `query` from `home` (9,) and return the arm to home afterwards. A goal
+    found but not confirmed (the reply's `hint`) gets one more round of views aimed at it."""
     parse_query(query)  # a malformed goal fails before anything moves
     recon = reconstructor or StereoReconstructor()
     timings: dict[str, float] = {}
@@ -71,6 +72,7 @@ def perceive(
     views, applied = capture_at(arm, initial_viewpoints(home, arm.arm, exploration))
     timings["explore_s"] = time.perf_counter() - t0
     rounds = 0
+    found: tuple[DetectionReply, PointCloud, OccupancyGrid, list[list[Detection2D]]] | None = None
     while True:
         t1 = time.perf_counter()
         cloud = recon.reconstruct(views)
@@ -83,7 +85,11 @@ def perceive(
         timings["reconstruct_s"] = timings.get("reconstruct_s", 0.0) + t2 - t1
         timings["grid_s"] = timings.get("grid_s", 0.0) + t3 - t2
         timings["detect_s"] = timings.get("detect_s", 0.0) + t4 - t3
-        if reply.found or rounds >= max_rounds:
+        if reply.found:
+            if reply.hint is None or found is not None:
+                break  # confirmed, or already looked again once
+            found = (reply, cloud, grid, per_view)
+        if rounds >= max_rounds:
             break
         rounds += 1
         t5 = time.perf_counter()
@@ -95,6 +101,8 @@ def perceive(
         views += new_views
         applied += new_applied
         timings["explore_s"] += time.perf_counter() - t5
+    if not reply.found and found is not None:
+        reply, cloud, grid, per_view = found
     arm.actuate(np.asarray(home, dtype=float))
     timings["total_s"] = time.perf_counter() - t0
     return PerceptionRun(views, np.array(applied), cloud, grid, reply, per_view, rounds, timings)

@@ -1,0 +1,87 @@
+"""A sphere located from exactly rendered silhouettes, some of them cut by an occluder."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hyreach import DEFAULT_ARM
+from hyreach.se3 import Array
+from hyreach.state import CameraView
+from workers.perception.detection.detector import Detection2D
+from workers.perception.silhouettes import silhouette_ray, sphere_from_silhouettes
+
+
+def look_at(position: Array, target: Array) -> Array:
+    """Camera pose T_world_cam (4, 4), OpenCV axes, at `position` looking at `target`."""
+    z = target - position
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+    T[:3, 3] = position
+    return T
+
+
+def sphere_mask(T: Array, centre: Array, radius: float) -> np.ndarray:
+    """Exact silhouette (H, W) of the sphere: pixels whose ray passes within `radius`."""
+    cam = DEFAULT_ARM.camera
+    uu, vv = np.meshgrid(np.arange(cam.width) + 0.5, np.arange(cam.height) + 0.5)
+    pix = np.stack([uu.ravel(), vv.ravel(), np.ones(uu.size)])
+    d = (T[:3, :3] @ (np.linalg.inv(cam.K) @ pix)).T
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    w = centre - T[:3, 3]
+    t = d @ w
+    dist = np.linalg.norm(w[None] - t[:, None] * d, axis=1)
+    return ((dist <= radius) & (t > 0)).reshape(cam.height, cam.width)
+
+
+def detection(mask: np.ndarray) -> Detection2D:
+    ys, xs = np.nonzero(mask)
+    box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
+    return Detection2D(box=box, mask=mask, score=1.0, label="apple", band="red")
+
+
+def view(T: Array) -> CameraView:
+    cam = DEFAULT_ARM.camera
+    return CameraView(np.zeros((cam.height, cam.width, 3), np.uint8), T, cam.K, 0.0)
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    centre=st.tuples(st.floats(0.7, 0.85), st.floats(-0.1, 0.1), st.floats(0.03, 0.15)).map(
+        np.array
+    ),
+    radius=st.floats(0.025, 0.04),
+    cut=st.floats(0.3, 0.7),
+)
+def test_complete_silhouettes_locate_the_sphere_and_partial_ones_are_ignored(
+    centre: Array, radius: float, cut: float
+) -> None:
+    cams = [np.array([0.45, y, 0.4]) for y in (-0.12, 0.0, 0.12)]
+    rays = []
+    for i, c in enumerate(cams):
+        T = look_at(c, centre)
+        mask = sphere_mask(T, centre, radius)
+        rays.append(silhouette_ray(view(T), detection(mask)))
+        if i < 2:  # the same views once more, their lower part hidden behind a rim
+            ys, _ = np.nonzero(mask)
+            partial = mask.copy()
+            partial[int(ys.min() + cut * (ys.max() - ys.min())) :] = False
+            rays.append(silhouette_ray(view(T), detection(partial)))
+    fit = sphere_from_silhouettes([r for r in rays if r is not None])
+    assert fit is not None
+    x, r, spread = fit
+    assert np.linalg.norm(x - centre) < 0.006  # silhouettes of 15-25 px, quantised
+    assert abs(r - radius) < 0.003
+    assert spread > np.radians(8.0)
+
+
+def test_no_agreement_gives_none() -> None:
+    centre = np.array([0.8, 0.0, 0.1])
+    T = look_at(np.array([0.45, 0.0, 0.4]), centre)
+    ray = silhouette_ray(view(T), detection(sphere_mask(T, centre, 0.03)))
+    assert ray is not None
+    assert sphere_from_silhouettes([ray]) is None
