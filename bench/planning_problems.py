@@ -103,7 +103,7 @@ def prepare(problem: Problem, arm: ArmDescription) -> Prepared:
     start = home()
     if not problem.candidates:
         raise PlanningError("no_goal_configuration", "no approach candidate")
-    checker = make_checker(problem.grid, arm, s, target_balls(problem.candidates))
+    checker = make_checker(problem.grid, arm, s, target_balls(problem.candidates, s.carve_margin))
     lower, upper = planning_bounds(arm, start, s)
     w = metric_weights(arm, s)
     rng = np.random.default_rng(s.seed)

@@ -1,5 +1,6 @@
 """The planning entry point: validate a request, turn goal candidates into feasible goal
-configurations by IK, search with RRT*, shortcut, densify into waypoints for the controller."""
+configurations by IK (`workers.planning.goal_search`), search with RRT*, shortcut, densify into
+waypoints for the controller."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import time
 import numpy as np
 
 from hyreach.actuation import validate_actuation
+from hyreach.approach import CARVE_MARGIN
 from hyreach.arm_description import N_JOINTS, ArmDescription
 from hyreach.backbone import tip_pose
 from hyreach.errors import LimitError
@@ -15,26 +17,28 @@ from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
 from workers.planning.checker import FeasibilityChecker
 from workers.planning.edges import path_cost
-from workers.planning.ik import solve_ik
+from workers.planning.goal_search import goal_configurations
 from workers.planning.problem import GoalCandidate, Plan, PlannerSettings, PlanningError
 from workers.planning.rrt_star import RRTStar
 from workers.planning.shortcut import densify, shortcut
 
+__all__ = ["goal_configurations", "make_checker", "plan_path", "planning_bounds", "target_balls"]
+
 WAYPOINT_STEP = 0.15  # metric units between executed waypoints
-MAX_GOAL_CONFIGS = 6  # per candidate
-IK_ROUNDS = 4
-GOAL_CANDIDATES_USED = 3
 MOTION_MARGIN = 0.004  # m: clearance added to every check so edges are safe between samples
 
 
-def target_balls(candidates: list[GoalCandidate]) -> list[tuple[Array, float]]:
-    """(centre, radius) of the distinct goal objects the candidates name."""
+def target_balls(
+    candidates: list[GoalCandidate], margin: float = CARVE_MARGIN
+) -> list[tuple[Array, float]]:
+    """(centre, radius + `margin`) of the distinct goal objects the candidates name (m): the
+    balls the soft segment may touch freely (`PlannerSettings.carve_margin`)."""
     balls: dict[tuple[float, ...], float] = {}
     for c in candidates:
         if c.target is not None:
             key = tuple(round(x, 4) for x in c.target)
             balls[key] = max(balls.get(key, 0.0), c.target_radius)
-    return [(np.asarray(k), r) for k, r in balls.items()]
+    return [(np.asarray(k), r + margin) for k, r in balls.items()]
 
 
 def max_reach(arm: ArmDescription) -> float:
@@ -119,49 +123,6 @@ def metric_weights(arm: ArmDescription, settings: PlannerSettings) -> Array:
     return np.r_[np.ones(N_JOINTS), np.full(3, settings.pressure_weight)]
 
 
-def goal_configurations(
-    checker: FeasibilityChecker,
-    arm: ArmDescription,
-    start: Array,
-    candidates: list[GoalCandidate],
-    lower: Array,
-    upper: Array,
-    settings: PlannerSettings,
-    rng: np.random.Generator,
-) -> tuple[Array, Array]:
-    """Feasible IK solutions (G, 9) for the candidates and the candidate index of each (G,).
-    Rounds of `ik_seeds` seeds (the start and small perturbations of it first, then uniform
-    draws) go over the candidates that have no solution yet, best candidate first, and stop
-    after a round that found any, or once `GOAL_CANDIDATES_USED` candidates have some."""
-    found: dict[int, Array] = {}
-    for rnd in range(IK_ROUNDS):
-        for ci, cand in enumerate(candidates):
-            if ci in found or len(found) >= GOAL_CANDIDATES_USED:
-                continue
-            seeds = lower + rng.random((settings.ik_seeds, 9)) * (upper - lower)
-            if rnd == 0:
-                seeds[0] = start
-                seeds[1:4, :N_JOINTS] = start[:N_JOINTS] + rng.normal(0, 0.2, (3, N_JOINTS))
-            u, pe, ae = solve_ik(
-                arm, np.asarray(cand.position), np.asarray(cand.approach), seeds, lower, upper
-            )
-            u = u[(pe <= cand.position_tolerance) & (ae <= cand.angle_tolerance)]
-            u = u[checker.feasible(u)] if len(u) else u
-            if len(u):
-                found[ci] = u[np.argsort(np.linalg.norm(u - start, axis=1))][:MAX_GOAL_CONFIGS]
-        if found:
-            break
-    sols = [found[ci] for ci in sorted(found)]
-    owner = [ci for ci in sorted(found) for _ in range(len(found[ci]))]
-    if not sols or not owner:
-        raise PlanningError(
-            "no_goal_configuration",
-            "no feasible arm configuration reaches any goal "
-            "candidate (out of reach, or only through obstacles)",
-        )
-    return np.concatenate(sols), np.asarray(owner)
-
-
 def plan_path(
     grid: OccupancyGrid,
     arm: ArmDescription,
@@ -179,7 +140,7 @@ def plan_path(
     if not candidates:
         raise LimitError("at least one goal candidate is needed")
     check_workspace(grid, arm, candidates)
-    checker = make_checker(grid, arm, s, target_balls(candidates))
+    checker = make_checker(grid, arm, s, target_balls(candidates, s.carve_margin))
     t_setup = time.perf_counter()
     deadline = t_setup + s.time_budget  # the budget covers IK and search; setup is per grid
     lower, upper = planning_bounds(arm, start, s)

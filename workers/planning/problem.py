@@ -7,13 +7,15 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from hyreach.approach import CARVE_MARGIN
 from hyreach.errors import HyReachError
 from hyreach.goals import GoalCandidate as GoalCandidate  # re-exported
 from hyreach.se3 import Array
 
 Method = Literal["ours", "no-shape", "rigid-only"]
+Vec9 = tuple[float, float, float, float, float, float, float, float, float]
 HOME = (2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -46,6 +48,13 @@ class PlannerSettings(BaseModel):
         "against tau and none may lie inside one; points: backbone points in occupied voxels "
         "(the paper's Eq. 2)",
     )
+    carve_margin: float = Field(
+        CARVE_MARGIN,
+        ge=0,
+        le=0.05,
+        description="m beyond a goal object's radius that the soft segment may touch freely "
+        "(covers the target's localisation error; the rigid links still keep clear)",
+    )
     time_budget: float = Field(2.0, gt=0, le=120, description="IK + search, s")
     max_iterations: int = Field(20000, ge=1)
     step: float = Field(0.25, gt=0, description="steering step, metric units")
@@ -57,7 +66,21 @@ class PlannerSettings(BaseModel):
     pressure_weight: float = Field(0.01, gt=0, description="metric units per kPa")
     joint_margin: tuple[float, float, float, float, float, float] = (1.6,) * 6
     ik_seeds: int = Field(24, ge=1)
+    goal_region: tuple[Vec9, Vec9] | None = Field(
+        None,
+        description="(lower, upper) actuations (rad, kPa) where goal configurations are "
+        "preferred, e.g. the range the learned controller was trained on: a third of the IK "
+        "seeds are drawn there and solutions inside it rank first",
+    )
     seed: int = 0
+
+    @model_validator(mode="after")
+    def _region_ordered(self) -> PlannerSettings:
+        if self.goal_region is not None:
+            lo, hi = (np.asarray(b, float) for b in self.goal_region)
+            if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)):
+                raise ValueError("goal_region must be finite (lower, upper) with lower <= upper")
+        return self
 
 
 @dataclass(frozen=True)
