@@ -83,11 +83,11 @@ def orchestrate(
     tau: int = TAU,
     time_budget: float = TIME_BUDGET,
     attempts: int = PLAN_ATTEMPTS,
-    prefer_range: bool = False,
+    prefer_range: bool = True,
 ) -> Outcome:
     """`plan_reach`'s loop in-process: the first plan in the controller's range, else the
     first plan at all. `prefer_range` also hands the planner that range as its preferred
-    goal region (what the orchestrator does not do yet)."""
+    goal region (as the orchestrator does)."""
     region = None
     if prefer_range:
         lo, hi = controller_range()
@@ -149,7 +149,7 @@ class Row:
 
 
 def rows_for(
-    p: Perceived, with_census: bool, cached_candidates: bool, prefer_range: bool = False
+    p: Perceived, with_census: bool, cached_candidates: bool, prefer_range: bool = True
 ) -> list[Row]:
     rows = []
     t = p.reply.target
@@ -226,9 +226,9 @@ def main() -> None:
     )
     ap.add_argument("--cached-candidates", action="store_true")
     ap.add_argument(
-        "--prefer-controller-range",
+        "--no-controller-range",
         action="store_true",
-        help="pass the controller's training range as the planner's goal_region",
+        help="do not pass the controller's training range as the planner's goal_region",
     )
     args = ap.parse_args()
     print(f"perception cache: {CACHE_DIR}/")
@@ -236,7 +236,7 @@ def main() -> None:
     for scene in args.scenes.split(","):
         for seed in parse_seeds(args.seeds):
             p = perceived(scene, seed, args.goal, args.refresh)
-            for r in rows_for(p, args.census, args.cached_candidates, args.prefer_controller_range):
+            for r in rows_for(p, args.census, args.cached_candidates, not args.no_controller_range):
                 print(format_row(r), flush=True)
                 o = r.outcome
                 summary.setdefault((scene, r.which), []).append((o.planned, o.in_range))

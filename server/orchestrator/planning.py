@@ -4,7 +4,8 @@ replans with a new seed and a larger budget, a bounded number of times.
 
 A plan whose goal configuration lies outside the range the learned controller was trained on
 (`workers.control.sweep`) may not be reachable in closed loop; such a plan is kept only when
-no attempt gives one inside it."""
+no attempt gives one inside it; the planner is handed that range as its preferred goal region
+(IK seeds drawn there, solutions inside it ranked first)."""
 
 from __future__ import annotations
 
@@ -46,12 +47,15 @@ async def plan_reach(
     ]
     fallback: tuple[Plan, GoalCandidate] | None = None
     reasons: list[str] = []
+    lo, hi = controller_range()
+    region = (tuple(lo.tolist()), tuple(hi.tolist()))
     for attempt in range(opts.plan_attempts):
         for name, cands in sets:
             settings = PlannerSettings(
                 method=opts.method,
                 tau=opts.tau,
                 time_budget=min(120.0, opts.time_budget * (1 + attempt)),
+                goal_region=region,
                 seed=attempt,
             )
             payload = encode_request(grid, start, list(cands), settings)

@@ -11,6 +11,12 @@ error near a goal is cancelled by integral action on the goal it is asked for,
 applied only after steps whose command was not rate limited (so that the arm had reached what
 was asked; anti-windup) and bounded by `max_correction_m`. With gain 0 this is the paper's
 plain loop.
+
+Feedforward (when the planner's actuations come with the waypoints): the planned configuration
+of every waypoint is commanded as it is (through the same `SafetyFilter`), so the arm's body
+takes the shape the planner checked against the grid, not whichever of the redundant 9-DoF
+postures the network prefers for that tip pose; the network then closes the loop on the last
+waypoint only, from the planned final configuration.
 """
 
 from __future__ import annotations
@@ -100,6 +106,8 @@ class Executor:
         info = backend.describe()
         box = policy.output_range if self.config.clip_to_training_range else (None, None)
         self.filter = SafetyFilter(info.lower, info.upper, self.config.rate, *box)
+        # planned configurations: the backend's limits and the rate limits, not the network's box
+        self.plan_filter = SafetyFilter(info.lower, info.upper, self.config.rate)
         self._stop = threading.Event()
 
     def stop(self) -> None:
@@ -108,9 +116,21 @@ class Executor:
         self.backend.stop()
 
     def run(
-        self, waypoints: Sequence[Array], on_waypoint: ProgressFn | None = None
+        self,
+        waypoints: Sequence[Array],
+        on_waypoint: ProgressFn | None = None,
+        actuations: Array | None = None,
     ) -> ExecutionResult:
-        """Follow `waypoints` (each T_world_tip (4, 4), world frame, metres)."""
+        """Follow `waypoints` (each T_world_tip (4, 4), world frame, metres); with the planned
+        `actuations` (K, 9) (rad, kPa) of the same waypoints, feed them forward (see the module
+        docstring)."""
+        if actuations is not None:
+            actuations = np.asarray(actuations, dtype=float)
+            if actuations.shape != (len(waypoints), 9) or not np.all(np.isfinite(actuations)):
+                raise ValueError(
+                    f"actuations must be finite, shape ({len(waypoints)}, 9) like the waypoints;"
+                    f" got {actuations.shape}"
+                )
         self._stop.clear()
         js = self.backend.joint_state()
         u_prev = np.r_[js.positions, js.pressures]
@@ -118,7 +138,14 @@ class Executor:
         results: list[WaypointResult] = []
         for i, T_goal in enumerate(waypoints):
             final = i == len(waypoints) - 1
-            res, u_prev, T_cur = self._reach(i, np.asarray(T_goal, float), u_prev, T_cur, final)
+            T_goal = np.asarray(T_goal, float)
+            if actuations is not None:
+                res, u_prev, T_cur = self._feed(i, T_goal, actuations[i], u_prev, final)
+                if final and not res.reached and not self._stop.is_set():
+                    more, u_prev, T_cur = self._reach(i, T_goal, u_prev, T_cur, final)
+                    res = _merged(res, more)
+            else:
+                res, u_prev, T_cur = self._reach(i, T_goal, u_prev, T_cur, final)
             results.append(res)
             if on_waypoint is not None:
                 on_waypoint(res)
@@ -176,12 +203,51 @@ class Executor:
                 self._stop.set()
         return res, u_prev, T_cur
 
+    def _feed(
+        self, index: int, T_goal: Array, u_plan: Array, u_prev: Array, final: bool
+    ) -> tuple[WaypointResult, Array, Array]:
+        """Command the planned configuration `u_plan` (9,), in rate-limited steps, within the
+        waypoint's step budget; the result's errors are the sensed ones against `T_goal`."""
+        cfg = self.config
+        tol = cfg.position_tolerance_m if final else cfg.waypoint_tolerance_m
+        budget = cfg.max_steps if final else cfg.max_steps_waypoint
+        res = WaypointResult(index, False, 0, np.inf, np.inf)
+        T_cur = self.backend.read_pose().T_world_tip
+        while res.steps < budget and not self._stop.is_set():
+            cmd = self.plan_filter(u_plan, u_prev)
+            res.rejected += int(cmd.rejected)
+            res.clipped_steps += int(cmd.clipped.any())
+            res.rate_limited_steps += int(cmd.rate_limited.any())
+            report = self.backend.actuate(cmd.applied)
+            u_prev, T_cur = report.applied, report.pose.T_world_tip
+            res.steps += 1
+            err = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
+            res.trace.append(StepRecord(err, report.applied, "feedforward " + cmd.describe()))
+            if report.stopped:
+                self._stop.set()
+            if cmd.rejected or not cmd.rate_limited.any():
+                break  # the planned configuration is where the arm is now (or was refused)
+        res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
+        res.orientation_error_deg = float(np.degrees(rotation_angle(T_cur[:3, :3], T_goal[:3, :3])))
+        res.reached = res.position_error_m <= tol
+        return res, u_prev, T_cur
+
     def _command(self, T_cur: Array, T_ask: Array, u_prev: Array) -> SafeCommand:
         try:
             predicted: object = self.policy.predict(T_cur, T_ask)
         except (RuntimeError, ValueError, FloatingPointError):
             predicted = None  # a failing network is a rejected prediction, never an arm command
         return self.filter(predicted, u_prev)
+
+
+def _merged(first: WaypointResult, then: WaypointResult) -> WaypointResult:
+    """One waypoint's result from its feedforward part and the closed loop that followed."""
+    then.steps += first.steps
+    then.rejected += first.rejected
+    then.clipped_steps += first.clipped_steps
+    then.rate_limited_steps += first.rate_limited_steps
+    then.trace = first.trace + then.trace
+    return then
 
 
 def _fractional(R: Array, gain: float) -> Array:

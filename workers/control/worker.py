@@ -2,9 +2,11 @@
 controller, publishing progress per waypoint.
 
 Verbs on `hyreach/control/<id>/<verb>` (token `hyreach/workers/control/<id>`):
-- `execute`: body {arm_id, config (ExecutorConfig)}, array waypoints (K, 4, 4) world T_world_tip
-  -> `execution_result` {reached, stopped, steps, waypoints: [{index, reached, steps,
-  position_error_m, orientation_error_deg}]}; one execution at a time per arm.
+- `execute`: body {arm_id, config (ExecutorConfig)}, array waypoints (K, 4, 4) world T_world_tip,
+  optional array actuations (K, 9) (rad, kPa: the planner's configurations of the waypoints, fed
+  forward; see `workers.control.executor`) -> `execution_result` {reached, stopped, steps,
+  waypoints: [{index, reached, steps, position_error_m, orientation_error_deg}]}; one execution
+  at a time per arm.
 - `stop`: body {arm_id} -> halts that execution at its next control step (and the arm's motion).
 Progress: a `waypoint_progress` frame put on `hyreach/control/<id>/progress` after each
 waypoint. The arm is reached only through `ZenohArm`: the worker never imports the simulator.
@@ -75,6 +77,12 @@ class ControlService:
             )
         if not np.isfinite(wp).all():
             raise WireError("waypoints must be finite")
+        acts = arrays.get("actuations")
+        if acts is not None and (acts.shape != (len(wp), 9) or not np.isfinite(acts).all()):
+            raise WireError(
+                f"actuations must be finite, of shape (K, 9) with K = {len(wp)} like the"
+                f" waypoints; got {acts.shape}"
+            )
         arm = ZenohArm(self.session, req.arm_id)
         try:
             executor = Executor(arm, self.policy, req.config)
@@ -87,7 +95,9 @@ class ControlService:
                 self._progress.put(pack("waypoint_progress", {"arm_id": req.arm_id, **_summary(w)}))
 
             try:
-                result: ExecutionResult = executor.run(list(wp), on_waypoint=progress)
+                result: ExecutionResult = executor.run(
+                    list(wp), on_waypoint=progress, actuations=acts
+                )
             finally:
                 with self._lock:
                     self._running.pop(req.arm_id, None)

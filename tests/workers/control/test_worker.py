@@ -108,3 +108,14 @@ def test_bad_requests_are_refused(network):
             pack("execute", {"arm_id": "no/such"}, {"waypoints": np.eye(4)[None]}),
             timeout=10,
         )
+    with pytest.raises(RemoteError, match="actuations") as err:
+        client.call(
+            "execute",
+            pack(
+                "execute",
+                {"arm_id": "arm0"},
+                {"waypoints": np.eye(4)[None].repeat(2, axis=0), "actuations": np.zeros((3, 9))},
+            ),
+            timeout=10,
+        )
+    assert err.value.code == "bad_request"
