@@ -41,7 +41,6 @@ HOME = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0.0, 0.0, 0.0, 0.0])
 COMMAND = "python -m bench.control_bench"
 DATASET = Path("out/control/open_sweep/dataset.npz")
 ABLATION_DIR = Path("out/control/ablation")
-IMG2ACT_DIR = Path("out/control/img2act_open")
 
 
 def latency(policy: Pose2ActPolicy, n: int) -> tuple[float, float, float]:
@@ -93,25 +92,19 @@ def _ablation(
 
 
 def _img2act(goals: list[Goal], lo: np.ndarray, hi: np.ndarray) -> tuple[dict[str, Any], dict]:
-    """Img2Act trained on the open scene's images (trained here if no checkpoint yet), run on
-    the same goals (their goal images captured at the goal actuations)."""
-    from workers.control.img2act.data import load_images
+    """The committed open-scene Img2Act checkpoint (`hyreach img2act train`) on the same goals
+    as the pose controller (goal images captured at the goal actuations). The per-scene
+    figures are in the "img2act" section (`python -m bench.img2act_bench`)."""
+    from workers.control.evaluate import stats
+    from workers.control.img2act.policy import Img2ActPolicy, checkpoint_path
     from workers.control.img2act.run import evaluate_img2act
-    from workers.control.img2act.train import Img2ActPolicy, train_img2act
 
-    ckpt = IMG2ACT_DIR / "img2act.pt"
-    if ckpt.exists():
-        policy = Img2ActPolicy.load(ckpt)
-    else:
-        policy = train_img2act(load_images(IMG2ACT_DIR / "images.npz"), lo, hi, log=io.StringIO())
-        policy.save(ckpt)
+    policy = Img2ActPolicy.load(checkpoint_path("open"))
     with PyBulletArm() as arm:
         arm.reset("open", 0)
         acts = np.stack([g.actuation for g in goals])
         trials = evaluate_img2act(arm, policy, acts, HOME, limit=len(goals))
     cols = ("init_cm", "open_cm", "closed_cm", "closed_deg", "steps")
-    from workers.control.evaluate import stats
-
     return {c: stats([getattr(t, c) for t in trials]) for c in cols} | {
         "n": len(trials)
     }, policy.info
@@ -133,7 +126,7 @@ def run(args: argparse.Namespace) -> str:
     lat_med, lat_p95, batch_rate = latency(policy, 300 if args.quick else 2000)
     abl = _ablation(ds, cfg, goals[: args.ablation_trials], args.train_ablation)
     i2a = None
-    if args.img2act and (IMG2ACT_DIR / "images.npz").exists():
+    if args.img2act:
         i2a = _img2act(goals[: args.ablation_trials], *policy.output_range)
     rates = (
         [json.loads(x) for x in (args.dataset.parent / "rates.jsonl").read_text().splitlines()]
@@ -205,12 +198,13 @@ def run(args: argparse.Namespace) -> str:
             "",
             "### Img2Act baseline (Kamtikar et al. 2022)",
             "",
-            f"A CNN from (tip image, goal image) 60x80 to the nine actuations, trained on "
-            f"{i2a_info['n_usable']} usable images of the open scene collected by the same sweep "
-            f"(seed 1; the paper used 5184: scaled down for CPU time), "
-            f"{len(i2a_info['history'])} epochs in {i2a_info['seconds'] / 60:.1f} min. Closed "
-            "loop on images (no pose feedback), at most 12 steps, same safety filter; the "
-            f"first {s['n']} held-out goals above, goal image captured at the goal.",
+            "The committed open-scene checkpoint (`workers/control/img2act/checkpoints/open.pt`"
+            f", {i2a_info['n_trained_on']} images trained on, "
+            f"{len(i2a_info['history'])} epochs in {i2a_info['seconds'] / 60:.1f} min; the "
+            "paper used 5184). Closed loop on images (no pose feedback), at most 12 steps, same "
+            f"safety filter; the first {s['n']} held-out goals above (the pose controller's), "
+            "goal image captured at the goal. Per-scene figures, training and diagnosis: "
+            "section 'Img2Act baseline per scene' below.",
             "",
             "| figure | median | mean +- std | p95 | max | unit |",
             "| --- | --- | --- | --- | --- | --- |",
