@@ -1,6 +1,6 @@
 """Planning on perception's grids, the way the service does it: real perception in-process
 (cached, `bench.perception_cache`), the detection's candidates planned exactly as
-`server.orchestrator.planning.plan_reach` plans them (stand-off set, then touch, then replans
+`server.orchestrator.planning.plan_reach` plans them (touch set, then stand-off, then replans
 with a new seed and a larger budget), and the same on the ground-truth grid (an ablation: the
 true goal centre and radius, the truth grid) for comparison. Per seed it prints whether the goal
 was found, the candidates, the goal configurations IK finds and why the others fail
@@ -159,7 +159,7 @@ def rows_for(
         else:
             near, touch = detection_candidates(p.grid, np.asarray(t.position), t.radius)
         out = orchestrate(
-            p.grid, p.home, [("standoff", near), ("touch", touch)], prefer_range=prefer_range
+            p.grid, p.home, [("touch", touch), ("standoff", near)], prefer_range=prefer_range
         )
         cen = census(p.grid, p.home, near + touch) if with_census else None
         err = None if p.error_m is None else p.error_m * 100
@@ -175,7 +175,7 @@ def rows_for(
     grid = p.truth_grid()
     near, touch = detection_candidates(grid, p.true_centre, p.true_radius)
     out = orchestrate(
-        grid, p.home, [("standoff", near), ("touch", touch)], prefer_range=prefer_range
+        grid, p.home, [("touch", touch), ("standoff", near)], prefer_range=prefer_range
     )
     cen = census(grid, p.home, near + touch) if with_census else None
     rows.append(Row(p.scene, p.seed, "truth", True, 0.0, len(near), len(touch), out, cen, 0.0))

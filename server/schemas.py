@@ -47,7 +47,28 @@ class ReachOptions(BaseModel):
     extra_views: Int = Field(6, ge=1, le=24, description="next-best views per extra round")
     explore_rounds: Int = Field(2, ge=0, le=5, description="extra rounds when not found")
     plan_attempts: Int = Field(3, ge=1, le=8, description="planning attempts (replans)")
+    approach: Literal["touch", "standoff"] = Field(
+        "touch",
+        description="the goal poses planned first: 'touch' (4 mm into the estimated surface: "
+        "the soft tip touches the object) or 'standoff' (1 cm off it, no contact); the other "
+        "set is the fallback",
+    )
+    feedforward: bool = Field(
+        True,
+        description="execute the planned configurations (the arm takes the shape the planner "
+        "checked) and close the loop on the last waypoint; false: the paper's closed loop on "
+        "tip poses alone",
+    )
     idempotency_key: str | None = Field(None, min_length=1, max_length=128)
+    score_object: str | None = Field(
+        None,
+        min_length=1,
+        max_length=64,
+        pattern=GOAL_TEXT,
+        description="evaluation only (simulated arms serving `truth`): the goal object's name "
+        "in the scene; the result is then scored from the simulator's truth. No decision "
+        "reads it.",
+    )
 
 
 class ReachRequest(BaseModel):
@@ -72,8 +93,9 @@ class ReachRequest(BaseModel):
 
 class ReachResult(BaseModel):
     """The outcome the final event carries. Errors are from the tip pose sensor and the
-    perceived target (what the robot knows); SR flags need the simulator's truth and are left
-    to the evaluation harness (None here)."""
+    perceived target (what the robot knows). The scoring fields (sr_2cm .. soft_contacts) come
+    from the simulator's truth and are set only when the request named `score_object` and the
+    arm serves `truth` (evaluation); None otherwise."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -88,8 +110,13 @@ class ReachResult(BaseModel):
     views: int = 0
     plan_cost: float | None = None
     waypoints: int = 0
-    sr_2cm: bool | None = None
-    sr_touch: bool | None = None
+    sr_2cm: bool | None = Field(None, description="truth: within 2 cm of the surface, visible")
+    sr_touch: bool | None = Field(None, description="truth: the tip touches the goal")
+    trans_err_cm: float | None = Field(None, description="truth: final tip to goal surface")
+    init_delta_cm: float | None = Field(None, description="truth: start tip to goal surface")
+    rigid_contacts: int | None = Field(None, description="truth: motions with rigid contact")
+    soft_contacts: int | None = Field(None, description="truth: motions with soft contact")
+    scored_object: str | None = None
     timings_s: dict[str, float] = Field(default_factory=dict)
 
 
@@ -130,6 +157,7 @@ EventType = Literal[
     "execution",
     "worker_failover",
     "artifact",
+    "score",
     "final",
 ]
 

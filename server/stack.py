@@ -26,8 +26,19 @@ class StackError(HyReachError):
     """A process of the stack failed to start or the stack did not become ready in time."""
 
 
+class ArmSpec(BaseModel):
+    """One simulated arm node of the stack."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    id: str = Field(pattern=r"^[A-Za-z0-9_\-]{1,64}$")
+    backend: str = "pybullet"
+
+
 class StackSpec(BaseModel):
-    """What to run. Ports and endpoints are on 127.0.0.1."""
+    """What to run. Ports and endpoints are on 127.0.0.1. `arms` (when given) replaces the
+    one arm `arm_id` on `backend`; `expose_truth` makes every arm serve the evaluation-only
+    `truth` verb (the evaluation harness; never the default)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -42,6 +53,11 @@ class StackSpec(BaseModel):
     planning: int = Field(1, ge=0)
     control: int = Field(1, ge=0)
     log_dir: Path = Path("out/serve")
+    arms: tuple[ArmSpec, ...] = ()
+    expose_truth: bool = False
+
+    def arm_nodes(self) -> tuple[ArmSpec, ...]:
+        return self.arms or (ArmSpec(id=self.arm_id, backend=self.backend),)
 
     @property
     def endpoint(self) -> str:
@@ -93,7 +109,10 @@ class Stack:
             self.spec.endpoint,
         ]
         if kind == "arm":
-            args += ["--backend", self.spec.backend, "--scene", self.spec.scene]
+            backend = {a.id: a.backend for a in self.spec.arm_nodes()}.get(wid, self.spec.backend)
+            args += ["--backend", backend, "--scene", self.spec.scene]
+            if self.spec.expose_truth:
+                args.append("--expose-truth")
         return args
 
     def start_worker(self, kind: str, wid: str) -> Process:
@@ -109,7 +128,8 @@ class Stack:
             "HYREACH_ZENOH__CONNECT": json.dumps([s.endpoint]),
         }
         self._spawn("gateway", ["-m", "server", "--port", str(s.http_port)], env)
-        self.start_worker("arm", s.arm_id)
+        for arm in s.arm_nodes():
+            self.start_worker("arm", arm.id)
         for kind, n in (
             ("perception", s.perception),
             ("planning", s.planning),
@@ -121,7 +141,12 @@ class Stack:
 
     def expected(self) -> dict[str, int]:
         s = self.spec
-        return {"arm": 1, "perception": s.perception, "planning": s.planning, "control": s.control}
+        return {
+            "arm": len(s.arm_nodes()),
+            "perception": s.perception,
+            "planning": s.planning,
+            "control": s.control,
+        }
 
     def wait_ready(self, timeout: float = 120.0) -> dict[str, list[str]]:
         """Block until GET /workers lists every started worker; raises `StackError` naming

@@ -7,6 +7,7 @@ import sys
 
 from clients.cli import (
     control_commands,
+    img2act_commands,
     perceive_commands,
     plan_commands,
     reach_commands,
@@ -23,9 +24,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     sim_commands.add_parsers(sub)
     control_commands.add_parsers(sub)
+    img2act_commands.add_parsers(sub)
     plan_commands.add_parsers(sub)
     perceive_commands.add_parsers(sub)
     worker_commands.add_parsers(sub)
+    from bench.eval import run as eval_run
+
+    eval_run.add_parsers(sub)
     reach_commands.add_parsers(sub)
     serve_commands.add_parsers(sub)
     return parser

@@ -40,6 +40,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         control=args.control,
         perception=args.perception,
         log_dir=Path(args.logs),
+        expose_truth=args.expose_truth,
     )
     stack = Stack(spec)
     stop = threading.Event()
@@ -98,6 +99,11 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--control", type=int, default=1, help="control workers")
     s.add_argument("--perception", type=int, default=1, help="perception workers")
     s.add_argument("--logs", default="out/serve", help="each process's log")
+    s.add_argument(
+        "--expose-truth",
+        action="store_true",
+        help="evaluation only: the arm also serves the simulator-truth verb (for scoring)",
+    )
     s.add_argument("--ready-timeout", type=float, default=180.0, help="s")
     s.add_argument("--reach", default=None, metavar="TEXT", help="run this reach, print, stop")
     add_reach_arguments(s)

@@ -41,6 +41,8 @@ def cmd_worker(args: argparse.Namespace) -> int:
     from workers.runtime.session import open_session
 
     backend_config = _backend_config(args) if args.kind == "arm" else args.backend
+    if args.expose_truth and args.kind != "arm":
+        raise SystemExit("--expose-truth is an arm option")
     session = open_session(_settings(args))
     worker_id = args.id or f"{socket.gethostname()}-{args.kind}"
     backend = None
@@ -62,7 +64,7 @@ def cmd_worker(args: argparse.Namespace) -> int:
 
         backend = make_backend(backend_config)
         backend.reset(args.scene, args.seed)
-        node = serve_arm(session, worker_id, backend)
+        node = serve_arm(session, worker_id, backend, expose_truth=args.expose_truth)
     print(
         json.dumps(
             {
@@ -131,6 +133,11 @@ def add_parsers(sub: Any) -> None:
     )
     w.add_argument("--scene", default="open", help="arm: built-in scene or scene file to reset in")
     w.add_argument("--seed", type=int, default=0, help="arm: trial seed for the reset")
+    w.add_argument(
+        "--expose-truth",
+        action="store_true",
+        help="arm, evaluation only: also serve the simulator-truth verb `truth` for scoring",
+    )
     w.add_argument("--id", default=None, help="worker id (default: HOST-KIND)")
     w.add_argument("--mode", choices=("peer", "client"), default="peer")
     w.add_argument(

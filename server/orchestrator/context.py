@@ -35,6 +35,7 @@ class JobContext:
     timeouts: StageTimeouts
     state: JobState = JobState.QUEUED
     timings: dict[str, float] = field(default_factory=dict)
+    scored: dict[str, Any] = field(default_factory=dict)  # evaluation-only ReachResult fields
 
     def emit(self, type_: str, **data: Any) -> None:
         self.bus.publish(self.job_id, type_, _jsonable(data))

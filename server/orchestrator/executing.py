@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,8 +45,17 @@ def _timeout(ctx: JobContext, n: int) -> float:
     return min(ctx.timeouts.execute, 30.0 + STEP_BUDGET_S * steps)
 
 
-async def execute(ctx: JobContext, arm: ArmLink, tip_poses: Array) -> Execution:
-    """Run the path `tip_poses` (K, 4, 4), world T_world_tip; returns when it ends."""
+async def execute(
+    ctx: JobContext,
+    arm: ArmLink,
+    tip_poses: Array,
+    on_waypoint: Callable[[int, int], None] | None = None,
+    actuations: Array | None = None,
+) -> Execution:
+    """Run the path `tip_poses` (K, 4, 4), world T_world_tip; returns when it ends. With the
+    planned `actuations` (K, 9) the control worker feeds them forward (the body takes the
+    planned shape) and closes the loop on the last waypoint. `on_waypoint(index, of)` is
+    called on the loop after each waypoint's event."""
     ctx.enter(JobState.EXECUTING, waypoints=len(tip_poses))
     loop = asyncio.get_running_loop()
     run = Execution()
@@ -61,6 +71,8 @@ async def execute(ctx: JobContext, arm: ArmLink, tip_poses: Array) -> Execution:
         }
         run.waypoints[i] = summary
         ctx.emit("waypoint", index=i, of=len(tip_poses), target_m=tip_poses[i][:3, 3], **summary)
+        if on_waypoint is not None:
+            on_waypoint(i, len(tip_poses))
 
     def on_sample(sample: zenoh.Sample) -> None:
         try:
@@ -86,7 +98,10 @@ async def execute(ctx: JobContext, arm: ArmLink, tip_poses: Array) -> Execution:
                     )
                 wid = live[0]
                 run.workers.append(wid)
-                payload = pack("execute", {"arm_id": arm.arm_id}, {"waypoints": rest})
+                arrays = {"waypoints": rest}
+                if actuations is not None:
+                    arrays["actuations"] = np.ascontiguousarray(actuations[offset:], dtype=float)
+                payload = pack("execute", {"arm_id": arm.arm_id}, arrays)
                 ctx.emit("execution", worker=wid, started=True, from_index=offset)
                 try:
                     _, data = await ctx.fleet.call(

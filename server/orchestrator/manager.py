@@ -139,8 +139,10 @@ class JobManager:
         finally:
             self._contexts.pop(job_id, None)
             self._tasks.pop(job_id, None)
-        if result is None and ctx.timings:
-            result = ReachResult(reached=False, reason=reason, timings_s=dict(ctx.timings))
+        if result is None and (ctx.timings or ctx.scored):
+            result = ReachResult(
+                reached=False, reason=reason, timings_s=dict(ctx.timings), **ctx.scored
+            )
         for stage, seconds in ctx.timings.items():
             self.metrics.stage.labels(stage).observe(seconds)
         self.metrics.running.dec()

@@ -1,6 +1,7 @@
-"""PLANNING: the detection's candidates (stand-off first, then touch) sent to a planning
-worker with the job's method, tau and budget; on failure the other candidate set, then
-replans with a new seed and a larger budget, a bounded number of times.
+"""PLANNING: the detection's candidates (touch first, then stand-off, or the other way round
+by the job's `approach` option) sent to a planning worker with the job's method, tau and
+budget; on failure the other candidate set, then replans with a new seed and a larger budget,
+a bounded number of times.
 
 A plan whose goal configuration lies outside the range the learned controller was trained on
 (`workers.control.sweep`) may not be reachable in closed loop; such a plan is kept only when
@@ -42,9 +43,10 @@ async def plan_reach(
     attempt fails."""
     ctx.enter(JobState.PLANNING)
     opts = ctx.request.options
-    sets = [
-        (n, c) for n, c in (("standoff", detection.candidates), ("touch", detection.touch)) if c
-    ]
+    order = [("standoff", detection.candidates), ("touch", detection.touch)]
+    if opts.approach == "touch":
+        order.reverse()
+    sets = [(n, c) for n, c in order if c]
     fallback: tuple[Plan, GoalCandidate] | None = None
     reasons: list[str] = []
     lo, hi = controller_range()

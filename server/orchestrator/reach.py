@@ -7,14 +7,16 @@ import time
 
 import numpy as np
 
+from hyreach.errors import HyReachError
 from server.orchestrator.context import ARM, ArmLink, JobContext, ReachFailedError
 from server.orchestrator.executing import execute
 from server.orchestrator.pictures import path_picture
 from server.orchestrator.planning import plan_reach
+from server.orchestrator.scoring import Scorer
 from server.orchestrator.sensing import Scene, find_goal
 from server.schemas import ReachResult
 
-SUCCESS_TOLERANCE_M = 0.02  # sensed tip to the final waypoint, for DONE
+SUCCESS_TOLERANCE_M = 0.02  # sensed tip to the final waypoint or the perceived surface, for DONE
 
 
 async def run_reach(ctx: JobContext) -> ReachResult:
@@ -30,46 +32,74 @@ async def run_reach(ctx: JobContext) -> ReachResult:
             with ctx.timed("reset"):
                 pose = await arm.run("reset", req.scene, req.seed)
             ctx.emit("arm_reset", scene=req.scene, seed=req.seed, tip_position_m=pose.position)
-        js = await arm.run("joint_state")
-        scene = Scene(home=np.r_[js.positions, js.pressures].astype(float))
-        detection = await find_goal(ctx, arm, scene)
-        assert scene.grid is not None and detection.target is not None
-        plan, _ = await plan_reach(ctx, scene.grid, scene.home, detection)
-        path = plan.tip_poses[1:] if len(plan.tip_poses) > 1 else plan.tip_poses
-        run = await execute(ctx, arm, path)
-        pose = await arm.run("read_pose")
-        p_tip = np.asarray(pose.position, float)
-        target = np.asarray(detection.target.position, float)
-        tip_error = float(np.linalg.norm(p_tip - path[-1][:3, 3]))
-        executed = np.array([path[i][:3, 3] for i in sorted(run.waypoints)] + [p_tip], dtype=float)
-        picture = path_picture(
-            scene.grid, plan.tip_poses[:, :3, 3], executed, target, detection.target.radius
-        )
-        ctx.store.put_artifact(ctx.job_id, "path.png", "image/png", picture)
-        ctx.emit("artifact", name="path.png", artifact=f"/reach/{ctx.job_id}/artifacts/path.png")
-        ctx.timings["total"] = round(time.perf_counter() - t0, 4)
-        reached = tip_error <= SUCCESS_TOLERANCE_M and not run.stopped
-        reason = (
-            ""
-            if reached
-            else ("stopped" if run.stopped else f"tip ended {tip_error * 100:.1f} cm from the goal")
-        )
-        return ReachResult(
-            reached=reached,
-            reason=reason,
-            tip_error_m=tip_error,
-            target_distance_m=max(
-                0.0, float(np.linalg.norm(p_tip - target)) - detection.target.radius
-            ),
-            tip_position_m=tuple(p_tip.round(5)),
-            target_position_m=tuple(target.round(5)),
-            views=len(scene.views),
-            plan_cost=plan.cost,
-            waypoints=len(path),
-            timings_s=dict(ctx.timings),
-        )
+        name = req.options.score_object
+        scorer = None if name is None else Scorer(ctx, arm, name)
+        if scorer is not None:
+            await scorer.start()
+        try:
+            return await _reach(ctx, arm, scorer, t0)
+        except HyReachError:
+            if scorer is not None:
+                await scorer.finish(failed=True)
+            raise
     finally:
         arm.close()
+
+
+async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float) -> ReachResult:
+    """The stages after the reset (and the first truth reading, when scoring)."""
+    js = await arm.run("joint_state")
+    scene = Scene(home=np.r_[js.positions, js.pressures].astype(float))
+    detection = await find_goal(ctx, arm, scene)
+    assert scene.grid is not None and detection.target is not None
+    plan, _ = await plan_reach(ctx, scene.grid, scene.home, detection)
+    path = plan.tip_poses[1:] if len(plan.tip_poses) > 1 else plan.tip_poses
+    planned = plan.waypoints[1:] if len(plan.waypoints) > 1 else plan.waypoints
+    if scorer is not None:
+        await scorer.mark("executing")
+    run = await execute(
+        ctx,
+        arm,
+        path,
+        None if scorer is None else scorer.on_waypoint,
+        planned if ctx.request.options.feedforward else None,
+    )
+    pose = await arm.run("read_pose")
+    p_tip = np.asarray(pose.position, float)
+    target = np.asarray(detection.target.position, float)
+    tip_error = float(np.linalg.norm(p_tip - path[-1][:3, 3]))
+    executed = np.array([path[i][:3, 3] for i in sorted(run.waypoints)] + [p_tip], dtype=float)
+    picture = path_picture(
+        scene.grid, plan.tip_poses[:, :3, 3], executed, target, detection.target.radius
+    )
+    ctx.store.put_artifact(ctx.job_id, "path.png", "image/png", picture)
+    ctx.emit("artifact", name="path.png", artifact=f"/reach/{ctx.job_id}/artifacts/path.png")
+    if scorer is not None:
+        await scorer.finish()
+    spent = 0.0 if scorer is None else scorer.seconds
+    ctx.timings["total"] = round(time.perf_counter() - t0 - spent, 4)
+    # the perceived surface: a touch goal lies inside it, so the tip stops short of the pose
+    surface_gap = max(0.0, float(np.linalg.norm(p_tip - target)) - detection.target.radius)
+    close = min(tip_error, surface_gap) <= SUCCESS_TOLERANCE_M
+    reached = close and not run.stopped
+    reason = (
+        ""
+        if reached
+        else ("stopped" if run.stopped else f"tip ended {tip_error * 100:.1f} cm from the goal")
+    )
+    return ReachResult(
+        reached=reached,
+        reason=reason,
+        tip_error_m=tip_error,
+        target_distance_m=surface_gap,
+        tip_position_m=tuple(p_tip.round(5)),
+        target_position_m=tuple(target.round(5)),
+        views=len(scene.views),
+        plan_cost=plan.cost,
+        waypoints=len(path),
+        timings_s=dict(ctx.timings),
+        **ctx.scored,
+    )
 
 
 __all__ = ["ReachFailedError", "run_reach"]

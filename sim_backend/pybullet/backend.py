@@ -28,6 +28,7 @@ from hyreach.state import ActuationReport, BackendInfo, CameraView, JointState, 
 from sim_backend.config import PyBulletConfig
 from sim_backend.protocol import CAP_CAPTURE, CAP_SOFT, CAP_TRUTH, SceneRef
 from sim_backend.pybullet.camera import camera_from_tip, render
+from sim_backend.pybullet.contact_tally import SAMPLE_EVERY, ContactAccumulator
 from sim_backend.pybullet.truth import PyBulletTruth
 from sim_backend.pybullet.urdf import ArmLayout, build_urdf
 from sim_backend.pybullet.world import WorldBodies, build_world
@@ -59,6 +60,7 @@ class PyBulletArm:
         self._pressures = np.zeros(3)
         self._scene: Any = None
         self.truth: PyBulletTruth | None = None
+        self.contact_tally = ContactAccumulator()  # truth, for scoring only
 
     # -- description ---------------------------------------------------------------------
     def describe(self) -> BackendInfo:
@@ -135,6 +137,7 @@ class PyBulletArm:
                 pb.setJointMotorControl2(self._arm_id, j, pb.VELOCITY_CONTROL, force=0.0)
             self._sim_time = 0.0
             self.truth = PyBulletTruth(self)
+            self.contact_tally = ContactAccumulator()
             self._stop.clear()
         return self.actuate(home).pose
 
@@ -151,6 +154,7 @@ class PyBulletArm:
         self._tip_idx = by_link[layout.tip_link]
         self._link_names = {v: k for k, v in by_link.items()} | {-1: "base"}
         self._soft_link_idx = {by_link[n] for n in layout.soft_links}
+        self._tally_links = self._soft_link_idx | {self._tip_idx}
         self._all_idx = self._rigid_idx + self._soft_idx
         self._zeros = [0.0] * len(self._soft_idx)
 
@@ -247,6 +251,12 @@ class PyBulletArm:
                 if calm >= calm_needed:
                     settled = True
                     break
+                if steps % SAMPLE_EVERY == 0:
+                    self.contact_tally.sample(
+                        pb, self._arm_id, self._tally_links, self._bodies.names
+                    )
+            self.contact_tally.sample(pb, self._arm_id, self._tally_links, self._bodies.names)
+            self.contact_tally.end_motion()
             pose = self.read_pose()
         return ActuationReport(
             requested=np.asarray(u, dtype=float).copy(),

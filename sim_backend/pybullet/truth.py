@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hyreach.contacts import ContactReport
+from hyreach.errors import SceneError
+from hyreach.scoring import ContactTally, TruthSnapshot
 from hyreach.se3 import Array
 from sim_backend.pybullet.camera import Frame, camera_from_tip, render
 
@@ -15,6 +17,9 @@ if TYPE_CHECKING:
     from sim_backend.pybullet.backend import PyBulletArm
 
 TOUCH_DISTANCE = 0.002  # m: the tip counts as touching a goal this close
+PROBE_RADIUS = 1e-4  # m: the point probe used to measure distances to goal surfaces
+FAR = 5.0  # m: farther than any goal can be from the tip
+TRUTH_NEAR = 0.001  # m: near plane of the visibility render (the camera's own is 1 cm)
 
 
 class PyBulletTruth:
@@ -22,6 +27,7 @@ class PyBulletTruth:
 
     def __init__(self, arm: PyBulletArm) -> None:
         self._arm = arm
+        self._probe: int | None = None
 
     def true_tip_pose(self) -> Array:
         return self._arm.true_tip()
@@ -83,3 +89,73 @@ class PyBulletTruth:
     def body_names(self) -> dict[int, str]:
         """PyBullet body id -> scene object name (to read segmentation renders)."""
         return dict(self._arm._bodies.names)
+
+    # -- scoring (evaluation only) ---------------------------------------------------------
+    def _goal_body(self, goal: str) -> int:
+        bodies = self._arm._bodies.goals
+        if goal not in bodies:
+            raise SceneError(f"no goal object {goal!r} in this scene; goals: {sorted(bodies)}")
+        return bodies[goal]
+
+    def surface_distance(self, goal: str, p_world: Array) -> float:
+        """Distance (m) from the point `p_world` (3,) to goal `goal`'s collision surface
+        (PyBullet closest points against a point probe; negative inside the object)."""
+        pb = self._arm.client
+        body = self._goal_body(goal)
+        if self._probe is None:  # one per world: a reset makes a new PyBulletTruth
+            self._probe = int(pb.createCollisionShape(pb.GEOM_SPHERE, radius=PROBE_RADIUS))
+        hits = pb.getClosestPoints(
+            bodyA=-1,
+            bodyB=body,
+            distance=FAR,
+            collisionShapeA=self._probe,
+            collisionShapePositionA=[float(x) for x in p_world],
+        )
+        if not hits:
+            return FAR
+        return float(min(h[8] for h in hits)) + PROBE_RADIUS
+
+    def visible_pixels(self, goal: str, T_world_cam: Array) -> int:
+        """Pixels of goal `goal` in a truth segmentation render from `T_world_cam` (4, 4),
+        at the tip camera's resolution with a 1 mm near plane: occluders hide it, out of view
+        counts 0."""
+        body = self._goal_body(goal)
+        a = self._arm
+        cam = a.arm.camera.model_copy(update={"near": TRUTH_NEAR})  # close goals not clipped
+        frame = render(a.client, T_world_cam, cam, a.scene_lighting, with_truth=True)
+        assert frame.segmentation is not None
+        return int(np.count_nonzero((frame.segmentation & 0xFFFFFF) == body))
+
+    def contact_tally(self) -> ContactTally:
+        """Contacts observed during motions since the last reset."""
+        return self._arm.contact_tally.report()
+
+    def snapshot(self, goal: str, T_world_tip: Array | None = None) -> TruthSnapshot:
+        """The scoring facts about `goal` now, from the true tip pose (or `T_world_tip`
+        (4, 4), for hand-built situations: the contacts are always the arm's own)."""
+        a = self._arm
+        with a._lock:
+            T = self.true_tip_pose() if T_world_tip is None else np.asarray(T_world_tip, float)
+            body = self._goal_body(goal)
+            centre = np.asarray(a.client.getBasePositionAndOrientation(body)[0], float)
+            p = T[:3, 3]
+            c = self.contacts()
+            T_cam = camera_from_tip(T, a.arm.camera)
+            to_goal = centre - T_cam[:3, 3]
+            cos_ahead = float(T_cam[:3, 2] @ to_goal) / max(1e-9, float(np.linalg.norm(to_goal)))
+            half_fov = np.radians(min(a.arm.camera.hfov_deg, a.arm.camera.vfov_deg) / 2)
+            return TruthSnapshot(
+                goal=goal,
+                tip_position_m=tuple(float(x) for x in p),
+                tip_z=tuple(float(x) for x in T[:3, 2]),
+                goal_centre_m=tuple(float(x) for x in centre),
+                centre_distance_m=float(np.linalg.norm(p - centre)),
+                surface_distance_m=self.surface_distance(goal, p),
+                visible_pixels=self.visible_pixels(goal, T_cam),
+                camera_surface_distance_m=self.surface_distance(goal, T_cam[:3, 3]),
+                goal_ahead=cos_ahead >= float(np.cos(half_fov)),
+                tip_contact=goal in c.tip_goals,
+                rigid_now=c.rigid,
+                soft_now=c.soft,
+                tally=self.contact_tally(),
+            )

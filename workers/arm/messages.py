@@ -6,11 +6,14 @@ from typing import Any
 
 import numpy as np
 
+from hyreach.scoring import TruthSnapshot
 from hyreach.state import ActuationReport, BackendInfo, CameraView, JointState, TipPose
 from hyreach.wire import WireError, pack, unpack
 
 KIND = "arm"
 VERBS = ("describe", "reset", "actuate", "pose", "joints", "capture", "stop")
+TRUTH_VERB = "truth"  # evaluation only, served with --expose-truth (see docs/ZENOH.md)
+CAP_TRUTH_VERB = "truth_verb"  # in `describe` capabilities when the node serves `truth`
 
 
 def expect(data: bytes, kind: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
@@ -150,3 +153,24 @@ def unpack_state(data: bytes) -> tuple[str, TipPose, JointState]:
         pressures=_need(a, "pressures", (3,)),
     )
     return str(body["event"]), pose, joints
+
+
+def pack_truth_request(goal: str) -> bytes:
+    return pack("truth_request", {"goal": goal})
+
+
+def unpack_truth_request(data: bytes) -> str:
+    body, _ = expect(data, "truth_request")
+    goal = body.get("goal")
+    if not isinstance(goal, str) or not goal:
+        raise WireError("truth_request needs 'goal': the goal object's name")
+    return goal
+
+
+def pack_truth(s: TruthSnapshot) -> bytes:
+    return pack("truth", s.model_dump(mode="json"))
+
+
+def unpack_truth(data: bytes) -> TruthSnapshot:
+    body, _ = expect(data, "truth")
+    return TruthSnapshot.model_validate(body)

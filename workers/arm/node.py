@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -22,14 +23,18 @@ from hyreach.state import JointState, TipPose
 from hyreach.wire import WireError, pack
 from sim_backend.protocol import ArmBackend
 from workers.arm.messages import (
+    CAP_TRUTH_VERB,
     KIND,
+    TRUTH_VERB,
     expect,
     pack_info,
     pack_joints,
     pack_pose,
     pack_report,
     pack_state,
+    pack_truth,
     pack_view,
+    unpack_truth_request,
 )
 from workers.runtime.node import WorkerNode
 
@@ -39,8 +44,21 @@ log = logging.getLogger(__name__)
 class ArmService:
     """The verb handlers around one backend (independent of zenoh)."""
 
-    def __init__(self, backend: ArmBackend, publish: Callable[[bytes], None] | None = None) -> None:
+    def __init__(
+        self,
+        backend: ArmBackend,
+        publish: Callable[[bytes], None] | None = None,
+        expose_truth: bool = False,
+    ) -> None:
         self.backend = backend
+        self.expose_truth = expose_truth
+        if expose_truth and not callable(
+            getattr(getattr(backend, "truth", None), "snapshot", None)
+        ):
+            raise BackendError(
+                f"--expose-truth needs a simulated backend with scoring truth; "
+                f"{type(backend).__name__} has none"
+            )
         self._motion = threading.Lock()
         self._publish = publish
         self._last: tuple[TipPose, JointState] | None = None
@@ -74,7 +92,10 @@ class ArmService:
         return self._motion
 
     def describe(self, data: bytes) -> bytes:
-        return pack_info(self.backend.describe())
+        info = self.backend.describe()
+        if self.expose_truth:
+            info = replace(info, capabilities=info.capabilities | {CAP_TRUTH_VERB})
+        return pack_info(info)
 
     def reset(self, data: bytes) -> bytes:
         body, _ = expect(data, "reset")
@@ -121,6 +142,14 @@ class ArmService:
         self.backend.stop()
         return pack("stopped", {})
 
+    def truth(self, data: bytes) -> bytes:
+        """Evaluation only: the scoring facts about a goal object (simulator truth)."""
+        goal = unpack_truth_request(data)
+        truth = getattr(self.backend, "truth", None)
+        if truth is None:
+            raise BackendError("no simulator truth yet: reset the arm into a scene first")
+        return pack_truth(truth.snapshot(goal))
+
 
 STATE_PERIOD = 1.0  # s between idle state publications
 
@@ -156,12 +185,18 @@ class ArmNode(WorkerNode):
 
 
 def serve_arm(
-    session: zenoh.Session, arm_id: str, backend: ArmBackend, period: float = STATE_PERIOD
+    session: zenoh.Session,
+    arm_id: str,
+    backend: ArmBackend,
+    period: float = STATE_PERIOD,
+    expose_truth: bool = False,
 ) -> WorkerNode:
     """Serve `backend` as arm `arm_id`: verbs on hyreach/arm/<arm_id>/<verb>, liveliness token
-    hyreach/workers/arm/<arm_id>, state publications on hyreach/arm/<arm_id>/state."""
+    hyreach/workers/arm/<arm_id>, state publications on hyreach/arm/<arm_id>/state. With
+    `expose_truth` (evaluation only, simulated backends) the extra verb `truth` is served too;
+    it never is by default."""
     publisher = session.declare_publisher(state_key(arm_id))
-    s = ArmService(backend, lambda data: publisher.put(data))
+    s = ArmService(backend, lambda data: publisher.put(data), expose_truth)
     handlers = {
         "describe": s.describe,
         "reset": s.reset,
@@ -171,4 +206,6 @@ def serve_arm(
         "capture": s.capture,
         "stop": s.stop,
     }
+    if expose_truth:
+        handlers[TRUTH_VERB] = s.truth
     return ArmNode(session, arm_id, s, handlers, period)

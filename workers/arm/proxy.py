@@ -11,16 +11,20 @@ from hyreach.actuation import validate_actuation
 from hyreach.arm_description import ArmDescription
 from hyreach.errors import BackendError
 from hyreach.scene.schema import Scene
+from hyreach.scoring import TruthSnapshot
 from hyreach.se3 import Array
 from hyreach.state import ActuationReport, BackendInfo, CameraView, JointState, TipPose
 from hyreach.wire import pack
 from sim_backend.protocol import SceneRef
 from workers.arm.messages import (
     KIND,
+    TRUTH_VERB,
+    pack_truth_request,
     unpack_info,
     unpack_joints,
     unpack_pose,
     unpack_report,
+    unpack_truth,
     unpack_view,
 )
 from workers.runtime.client import RemoteError, WorkerClient
@@ -83,6 +87,11 @@ class ZenohArm:
 
     def stop(self) -> None:
         self._call("stop", pack("stop", {}))
+
+    def truth_snapshot(self, goal: str) -> TruthSnapshot:
+        """Evaluation only: the simulator's scoring facts about goal object `goal` (the node
+        must serve the `truth` verb, `--expose-truth`). Never for deciding motion."""
+        return unpack_truth(self._call(TRUTH_VERB, pack_truth_request(goal)))
 
     def close(self) -> None:
         if not self._closed:

@@ -16,7 +16,8 @@ Feedforward (when the planner's actuations come with the waypoints): the planned
 of every waypoint is commanded as it is (through the same `SafetyFilter`), so the arm's body
 takes the shape the planner checked against the grid, not whichever of the redundant 9-DoF
 postures the network prefers for that tip pose; the network then closes the loop on the last
-waypoint only, from the planned final configuration.
+waypoint only, from the planned final configuration, by differences of its predictions (so the
+arm keeps the planned posture; see `Executor._refine`).
 """
 
 from __future__ import annotations
@@ -32,6 +33,10 @@ from hyreach.se3 import Array, axis_angle_to_matrix, rotation_angle
 from sim_backend.protocol import ArmBackend
 from workers.control.policy import Pose2ActPolicy
 from workers.control.safety import RateLimits, SafeCommand, SafetyFilter
+
+REFINE_GAIN = 0.8  # share of the network's differential correction applied per step
+# how far (rad x6, kPa x3) the refinement may take the actuations from the planned final ones
+REFINE_REGION = np.array([0.15] * 6 + [25.0] * 3)
 
 
 class ExecutorConfig(BaseModel):
@@ -142,7 +147,7 @@ class Executor:
             if actuations is not None:
                 res, u_prev, T_cur = self._feed(i, T_goal, actuations[i], u_prev, final)
                 if final and not res.reached and not self._stop.is_set():
-                    more, u_prev, T_cur = self._reach(i, T_goal, u_prev, T_cur, final)
+                    more, u_prev, T_cur = self._refine(i, T_goal, u_prev, T_cur)
                     res = _merged(res, more)
             else:
                 res, u_prev, T_cur = self._reach(i, T_goal, u_prev, T_cur, final)
@@ -230,6 +235,68 @@ class Executor:
         res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
         res.orientation_error_deg = float(np.degrees(rotation_angle(T_cur[:3, :3], T_goal[:3, :3])))
         res.reached = res.position_error_m <= tol
+        return res, u_prev, T_cur
+
+    def _refine(
+        self, index: int, T_goal: Array, u_prev: Array, T_cur: Array
+    ) -> tuple[WaypointResult, Array, Array]:
+        """Close the loop on the last waypoint from the planned configuration without leaving
+        its posture: each step moves by the network's *difference* between the actuations it
+        predicts for the goal and for staying where the tip is, u + gain (f(T, T_ask) - f(T,
+        T)) (the posture-dependent part of its prediction cancels: a learned local inverse),
+        with the integral goal correction on the ask, kept within `REFINE_REGION` of the planned
+        configuration; it ends after two steps that did not improve on the best, and returns
+        to the best configuration seen when that is better."""
+        cfg = self.config
+        ask = _Ask(T_goal, cfg)
+        res = WaypointResult(index, False, 0, np.inf, np.inf)
+        best = (np.inf, u_prev, T_cur)
+        u_plan = u_prev.copy()
+        worse = 0
+        while True:
+            err = T_goal[:3, 3] - T_cur[:3, 3]
+            res.position_error_m = float(np.linalg.norm(err))
+            res.orientation_error_deg = float(
+                np.degrees(rotation_angle(T_cur[:3, :3], T_goal[:3, :3]))
+            )
+            if res.position_error_m < best[0]:
+                best, worse = (res.position_error_m, u_prev, T_cur), 0
+            else:
+                worse += 1
+            if res.position_error_m <= cfg.position_tolerance_m:
+                res.reached = True
+                break
+            if res.steps >= cfg.max_steps or self._stop.is_set() or worse >= 2:
+                break  # budget spent, stopped, or the corrections stopped helping
+            if res.steps > 0:
+                ask.correct(err, T_goal[:3, :3] @ T_cur[:3, :3].T)
+            try:
+                pair = self.policy.predict_batch(np.stack([T_cur, T_cur]), np.stack([ask.T, T_cur]))
+                u_new = u_prev + REFINE_GAIN * (pair[0] - pair[1])
+                step: object = np.clip(u_new, u_plan - REFINE_REGION, u_plan + REFINE_REGION)
+            except (RuntimeError, ValueError, FloatingPointError):
+                step = None
+            cmd = self.plan_filter(step, u_prev)
+            res.rejected += int(cmd.rejected)
+            res.clipped_steps += int(cmd.clipped.any())
+            res.rate_limited_steps += int(cmd.rate_limited.any())
+            report = self.backend.actuate(cmd.applied)
+            u_prev, T_cur = report.applied, report.pose.T_world_tip
+            res.steps += 1
+            res.trace.append(StepRecord(res.position_error_m, report.applied, cmd.describe()))
+            if report.stopped:
+                self._stop.set()
+        for _ in range(4):  # back to the best configuration seen (rate-limited steps)
+            if res.reached or best[0] >= res.position_error_m - 1e-4 or self._stop.is_set():
+                break
+            cmd = self.plan_filter(best[1], u_prev)
+            report = self.backend.actuate(cmd.applied)
+            u_prev, T_cur = report.applied, report.pose.T_world_tip
+            res.steps += 1
+            res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
+            res.trace.append(StepRecord(res.position_error_m, report.applied, "back to the best"))
+            if not cmd.rate_limited.any():
+                break
         return res, u_prev, T_cur
 
     def _command(self, T_cur: Array, T_ask: Array, u_prev: Array) -> SafeCommand:

@@ -1,0 +1,184 @@
+"""`hyreach eval`: run the trial plan (resumable), then write the tables and plots.
+
+hyreach eval --scenes open,obstacle,clutter,holes --methods ours,no-shape,rigid-only,img2act
+    --trials 11 --seed 0 --out out/eval/full [--workers 2] [--url URL] [--taus 0,5,12]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from bench.eval.records import TrialLog, TrialRecord
+from bench.eval.trials import METHODS, TrialSpec, trial_plan
+from hyreach.errors import HyReachError
+from server.schemas import ReachOptions
+
+
+def _csv(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def _options(pairs: list[str]) -> dict[str, Any]:
+    """--option KEY=VALUE pairs as ReachOptions fields (validated; JSON values)."""
+    out: dict[str, Any] = {}
+    for p in pairs:
+        key, sep, value = p.partition("=")
+        if not sep:
+            raise HyReachError(f"--option {p!r}: expected KEY=VALUE")
+        try:
+            out[key] = json.loads(value)
+        except ValueError:
+            out[key] = value
+    for banned in ("method", "tau", "score_object"):
+        if banned in out:
+            raise HyReachError(f"--option {banned}: set by the harness per trial")
+    try:
+        ReachOptions(**out)
+    except ValueError as exc:
+        raise HyReachError(f"--option: {exc}") from None
+    return out
+
+
+def _progress(total: int) -> Any:
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        transient=False,
+    )
+
+
+def run_eval(args: argparse.Namespace) -> list[TrialRecord]:
+    """Run every trial of the plan not yet in DIR/trials.jsonl; returns all records."""
+    from rich.console import Console
+
+    from bench.eval import img2act as i2a
+    from bench.eval import service
+
+    scenes, methods = _csv(args.scenes), _csv(args.methods)
+    for s in scenes:
+        if "/" in s or s.endswith((".yaml", ".yml", ".json")):
+            raise HyReachError(
+                f"scene {s!r}: only built-in scene names go through the service "
+                "(ReachRequest.scene is a name the arm resolves)"
+            )
+    taus = [int(t) for t in _csv(args.taus)] if args.taus else []
+    options = _options(args.option or [])
+    out = Path(args.out)
+    log = TrialLog(out)
+    plan = trial_plan(scenes, methods, args.trials, args.seed, taus)
+    done = {r.key for r in log.load() if not (args.retry_not_run and r.status == "not_run")}
+    todo = [s for s in plan if s.key not in done]
+    console = Console(stderr=True)
+    console.print(
+        f"{len(plan)} trials planned, {len(plan) - len(todo)} already in {log.path}, "
+        f"{len(todo)} to run"
+    )
+    (out / "run.json").write_text(
+        json.dumps({"argv": sys.argv, **vars(args)}, indent=2, default=str)
+    )
+    via_service = [s for s in todo if s.method != "img2act"]
+    in_process = [s for s in todo if s.method == "img2act"]
+    ok = [0]
+
+    with _progress(len(todo)) as bar:
+        task = bar.add_task("trials", total=len(todo))
+
+        def on_record(rec: TrialRecord) -> None:
+            log.append(rec)
+            ok[0] += bool(rec.sr_2cm)
+            bar.update(task, advance=1, description=f"trials (SR@2cm {ok[0]})")
+            bar.console.log(
+                f"{rec.key}: {rec.state or rec.status} sr_2cm={rec.sr_2cm} "
+                f"touch={rec.sr_touch} err={rec.trans_err_cm} cm {rec.reason[:60]}"
+            )
+
+        def on_error(spec: TrialSpec, exc: Exception) -> None:
+            bar.console.log(f"[red]{spec.key}: not run ({type(exc).__name__}: {exc})")
+
+        for spec in in_process:
+            on_record(i2a.run_img2act_trial(spec, out, args.img2act_models))
+        if via_service:
+            workers = max(1, min(args.workers, len(via_service)))
+            stack = None
+            if args.url:
+                from clients.cli.reach_commands import connection
+
+                url, key = connection(args.url, args.api_key)
+                gateway = service.Gateway(url, key)
+            else:
+                rigid = any(s.method == "rigid-only" for s in via_service)
+                bar.console.log(f"starting the embedded stack ({workers} arm(s) per kind)")
+                stack, gateway = service.start_embedded(out, workers, rigid, args.ready_timeout)
+            try:
+                from clients.python import HyReachClient
+
+                with HyReachClient(gateway.url, gateway.api_key) as c:
+                    needed = {
+                        service.arm_id(s.method, k) for s in via_service for k in range(workers)
+                    }
+                    service.check_arms(c, sorted(needed))
+                service.run_trials(gateway, via_service, workers, options, out, on_record, on_error)
+            finally:
+                if stack is not None:
+                    stack.stop()
+    return log.load()
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    records = run_eval(args)
+    if not args.no_report:
+        from bench.eval.report import write_report
+
+        paths = write_report(records, Path(args.out), Path(args.control_ablation))
+        print(json.dumps({"trials": len(records), **{k: str(v) for k, v in paths.items()}}))
+    return 0
+
+
+def add_parsers(sub: Any) -> None:
+    e = sub.add_parser(
+        "eval", help="the evaluation: Tables I-V through the service, scored by truth"
+    )
+    e.add_argument("--scenes", default="open,obstacle,clutter,holes", help="comma-separated")
+    e.add_argument("--methods", default="ours", help=f"comma-separated of {','.join(METHODS)}")
+    e.add_argument("--trials", type=int, default=11, help="trials per scene and method")
+    e.add_argument("--seed", type=int, default=0, help="run seed (scene seeds, goal phrases)")
+    e.add_argument("--out", default="out/eval/run", help="trials.jsonl, tables, plots, pictures")
+    e.add_argument("--workers", type=int, default=1, help="simulated arms run in parallel")
+    e.add_argument("--taus", default="", help="Table IV: also run ours at these taus (e.g. 0,5,12)")
+    e.add_argument("--option", action="append", help="a ReachOptions field, KEY=VALUE (repeat)")
+    e.add_argument("--url", default=None, help="use this gateway instead of an embedded stack")
+    e.add_argument("--api-key", default=None)
+    e.add_argument("--ready-timeout", type=float, default=240.0, help="embedded stack start, s")
+    e.add_argument(
+        "--img2act-models",
+        default="out/control/img2act_{scene}/img2act.pt",
+        help="per-scene Img2Act checkpoints ({scene} is replaced)",
+    )
+    e.add_argument(
+        "--control-ablation",
+        default="out/control/ablation/table_v.json",
+        help="Table V's source: the control ablation's JSON",
+    )
+    e.add_argument(
+        "--retry-not-run",
+        action="store_true",
+        help="run again the trials recorded 'not run' (e.g. an Img2Act model appeared since)",
+    )
+    e.add_argument("--no-report", action="store_true", help="run trials only")
+    e.set_defaults(func=cmd_eval)
