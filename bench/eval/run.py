@@ -167,7 +167,7 @@ def add_parsers(sub: Any) -> None:
     e.add_argument("--ready-timeout", type=float, default=240.0, help="embedded stack start, s")
     e.add_argument(
         "--img2act-models",
-        default="out/control/img2act_{scene}/img2act.pt",
+        default="workers/control/img2act/checkpoints/{scene}.pt",
         help="per-scene Img2Act checkpoints ({scene} is replaced)",
     )
     e.add_argument(
