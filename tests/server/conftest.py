@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import socket
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
+import httpx
 import pytest
 import zenoh
 from fastapi.testclient import TestClient
 
 from server.app import create_app
 from server.settings import GatewaySettings
+from server.stack import Stack, StackSpec
 from workers.runtime.session import ZenohSettings, hub_settings, open_session
 
 KEY = "test-key-0123456789"
@@ -40,4 +43,34 @@ def settings(tmp_path: Path, hub: tuple[zenoh.Session, ZenohSettings]) -> Gatewa
 @pytest.fixture()
 def client(settings: GatewaySettings) -> Iterator[TestClient]:
     with TestClient(create_app(settings)) as c:
+        yield c
+
+
+@contextmanager
+def running_stack(tmp: Path, perception: int, planning: int, control: int) -> Iterator[Stack]:
+    """A whole stack (hub, gateway, workers, one PyBullet arm in `open`) on free loopback
+    ports, ready; stopped on exit."""
+    spec = StackSpec(
+        hub_port=free_port(),
+        http_port=free_port(),
+        api_key=KEY,
+        db_path=tmp / "jobs.db",
+        scene="open",
+        perception=perception,
+        planning=planning,
+        control=control,
+        log_dir=tmp / "logs",
+    )
+    st = Stack(spec).start()
+    try:
+        st.wait_ready(150)
+        yield st
+    finally:
+        st.stop()
+
+
+@contextmanager
+def stack_client(stack: Stack) -> Iterator[httpx.Client]:
+    """An HTTP client for the stack's gateway, with the key."""
+    with httpx.Client(base_url=stack.spec.url, headers=HEADERS, timeout=20) as c:
         yield c

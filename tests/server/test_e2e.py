@@ -14,38 +14,21 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
-from server.stack import Stack, StackSpec
-from tests.server.conftest import KEY, free_port
+from server.stack import Stack
+from tests.server.conftest import HEADERS, KEY, running_stack, stack_client
 
 pytestmark = pytest.mark.timeout(240)
-HEADERS = {"X-API-Key": KEY}
 
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
-    tmp: Path = tmp_path_factory.mktemp("e2e")
-    spec = StackSpec(
-        hub_port=free_port(),
-        http_port=free_port(),
-        api_key=KEY,
-        db_path=tmp / "jobs.db",
-        scene="open",
-        perception=1,
-        planning=1,
-        control=2,
-        log_dir=tmp / "logs",
-    )
-    st = Stack(spec).start()
-    try:
-        st.wait_ready(150)
+    with running_stack(tmp_path_factory.mktemp("e2e"), perception=1, planning=1, control=2) as st:
         yield st
-    finally:
-        st.stop()
 
 
 @pytest.fixture(scope="module")
 def http(stack: Stack) -> Iterator[httpx.Client]:
-    with httpx.Client(base_url=stack.spec.url, headers=HEADERS, timeout=20) as c:
+    with stack_client(stack) as c:
         yield c
 
 

@@ -13,39 +13,23 @@ from pathlib import Path
 import httpx
 import pytest
 
-from server.stack import Process, Stack, StackSpec
-from tests.server.conftest import KEY, free_port
+from server.stack import Process, Stack
+from tests.server.conftest import running_stack, stack_client
 from tests.server.test_e2e import read_events, submit
 
 pytestmark = pytest.mark.timeout(300)
-HEADERS = {"X-API-Key": KEY}
 
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
-    tmp: Path = tmp_path_factory.mktemp("failover")
-    spec = StackSpec(
-        hub_port=free_port(),
-        http_port=free_port(),
-        api_key=KEY,
-        db_path=tmp / "jobs.db",
-        scene="open",
-        perception=2,
-        planning=1,
-        control=1,
-        log_dir=tmp / "logs",
-    )
-    st = Stack(spec).start()
-    try:
-        st.wait_ready(150)
+    tmp = tmp_path_factory.mktemp("failover")
+    with running_stack(tmp, perception=2, planning=1, control=1) as st:
         yield st
-    finally:
-        st.stop()
 
 
 @pytest.fixture(scope="module")
 def http(stack: Stack) -> Iterator[httpx.Client]:
-    with httpx.Client(base_url=stack.spec.url, headers=HEADERS, timeout=20) as c:
+    with stack_client(stack) as c:
         yield c
 
 

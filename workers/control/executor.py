@@ -197,16 +197,24 @@ class Executor:
                 last = self.filter(best[1], u_prev)  # last step: go back to the best seen
             else:
                 last = self._command(T_cur, ask.T, u_prev)
-            res.rejected += int(last.rejected)
-            res.clipped_steps += int(last.clipped.any())
-            res.rate_limited_steps += int(last.rate_limited.any())
-            report = self.backend.actuate(last.applied)
-            u_prev, T_cur = report.applied, report.pose.T_world_tip
-            res.steps += 1
-            res.trace.append(StepRecord(res.position_error_m, report.applied, last.describe()))
-            if report.stopped:
-                self._stop.set()
+            u_prev, T_cur = self._apply(res, last, res.position_error_m)
         return res, u_prev, T_cur
+
+    def _apply(
+        self, res: WaypointResult, cmd: SafeCommand, error_m: float, note: str = ""
+    ) -> tuple[Array, Array]:
+        """Send one filtered command, count what the filter changed in `res`, record the step
+        (with the sensed error `error_m` before it) and latch a stop the motion reported.
+        Returns the applied actuations (9,) and the sensed tip pose (4, 4) after it."""
+        res.rejected += int(cmd.rejected)
+        res.clipped_steps += int(cmd.clipped.any())
+        res.rate_limited_steps += int(cmd.rate_limited.any())
+        report = self.backend.actuate(cmd.applied)
+        res.steps += 1
+        res.trace.append(StepRecord(error_m, report.applied, (note + cmd.describe()).strip()))
+        if report.stopped:
+            self._stop.set()
+        return report.applied, report.pose.T_world_tip
 
     def _feed(
         self, index: int, T_goal: Array, u_plan: Array, u_prev: Array, final: bool
@@ -220,16 +228,8 @@ class Executor:
         T_cur = self.backend.read_pose().T_world_tip
         while res.steps < budget and not self._stop.is_set():
             cmd = self.plan_filter(u_plan, u_prev)
-            res.rejected += int(cmd.rejected)
-            res.clipped_steps += int(cmd.clipped.any())
-            res.rate_limited_steps += int(cmd.rate_limited.any())
-            report = self.backend.actuate(cmd.applied)
-            u_prev, T_cur = report.applied, report.pose.T_world_tip
-            res.steps += 1
             err = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
-            res.trace.append(StepRecord(err, report.applied, "feedforward " + cmd.describe()))
-            if report.stopped:
-                self._stop.set()
+            u_prev, T_cur = self._apply(res, cmd, err, "feedforward ")
             if cmd.rejected or not cmd.rate_limited.any():
                 break  # the planned configuration is where the arm is now (or was refused)
         res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
@@ -276,25 +276,13 @@ class Executor:
                 step: object = np.clip(u_new, u_plan - REFINE_REGION, u_plan + REFINE_REGION)
             except (RuntimeError, ValueError, FloatingPointError):
                 step = None
-            cmd = self.plan_filter(step, u_prev)
-            res.rejected += int(cmd.rejected)
-            res.clipped_steps += int(cmd.clipped.any())
-            res.rate_limited_steps += int(cmd.rate_limited.any())
-            report = self.backend.actuate(cmd.applied)
-            u_prev, T_cur = report.applied, report.pose.T_world_tip
-            res.steps += 1
-            res.trace.append(StepRecord(res.position_error_m, report.applied, cmd.describe()))
-            if report.stopped:
-                self._stop.set()
+            u_prev, T_cur = self._apply(res, self.plan_filter(step, u_prev), res.position_error_m)
         for _ in range(4):  # back to the best configuration seen (rate-limited steps)
             if res.reached or best[0] >= res.position_error_m - 1e-4 or self._stop.is_set():
                 break
             cmd = self.plan_filter(best[1], u_prev)
-            report = self.backend.actuate(cmd.applied)
-            u_prev, T_cur = report.applied, report.pose.T_world_tip
-            res.steps += 1
+            u_prev, T_cur = self._apply(res, cmd, res.position_error_m, "back to the best ")
             res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
-            res.trace.append(StepRecord(res.position_error_m, report.applied, "back to the best"))
             if not cmd.rate_limited.any():
                 break
         return res, u_prev, T_cur
