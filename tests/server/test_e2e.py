@@ -12,6 +12,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
 from server.stack import Stack
@@ -36,10 +37,23 @@ def ws_url(stack: Stack, job_id: str, after: int = 0) -> str:
     return stack.spec.url.replace("http", "ws") + f"/reach/{job_id}/events?after={after}"
 
 
+def _connect(url: str, attempts: int = 3):
+    """Open the event socket; a refused handshake is retried (a client reconnects with
+    ?after=, which the stream's contract allows), and the last refusal is raised."""
+    for attempt in range(attempts):
+        try:
+            return connect(url, additional_headers=HEADERS, open_timeout=10)
+        except InvalidStatus:
+            if attempt == attempts - 1:
+                raise
+            time.sleep(1.0)
+    raise AssertionError("unreachable")
+
+
 def read_events(stack: Stack, job_id: str, after: int = 0, until=None, timeout: float = 120):
     """Events after `after` until the final one (or until `until(event)` is true)."""
     out = []
-    with connect(ws_url(stack, job_id, after), additional_headers=HEADERS, open_timeout=10) as ws:
+    with _connect(ws_url(stack, job_id, after)) as ws:
         t0 = time.time()
         while time.time() - t0 < timeout:
             ev = __import__("json").loads(ws.recv(timeout=timeout))
