@@ -43,7 +43,7 @@ class ReachOptions(BaseModel):
     method: Literal["ours", "no-shape", "rigid-only"] = "ours"
     tau: Int = Field(6, ge=0, le=50, description="soft backbone samples allowed in contact")
     time_budget: float = Field(4.0, gt=0, le=120, description="planning budget per attempt, s")
-    views: Int = Field(13, ge=1, le=24, description="initial exploration viewpoints")
+    views: Int = Field(16, ge=1, le=24, description="initial exploration viewpoints")
     extra_views: Int = Field(6, ge=1, le=24, description="next-best views per extra round")
     explore_rounds: Int = Field(2, ge=0, le=5, description="extra rounds when not found")
     plan_attempts: Int = Field(3, ge=1, le=8, description="planning attempts (replans)")

@@ -31,6 +31,12 @@ class ExplorationSettings(BaseModel):
     spacing: float = Field(0.055, gt=0.005, le=0.2, description="between neighbouring views, m")
     fixation: float = Field(0.35, gt=0.05, le=2.0, description="look-at distance ahead, m")
     region: float = Field(0.2, gt=0.01, le=0.5, description="home region radius, m")
+    up_columns: int = Field(
+        3, ge=0, le=8, description="views across looking above the fixation point (0: none)"
+    )
+    look_up: float = Field(
+        0.3, ge=0.0, le=1.0, description="how far above the fixation point those views look, m"
+    )
     nbv_region: float = Field(0.2, gt=0.01, le=0.5, description="NBV candidates within, m")
     min_height: float = Field(0.12, description="lowest camera height, m (world z)")
     roi_radius: float = Field(
@@ -87,7 +93,10 @@ def initial_viewpoints(
     home: Array, arm: ArmDescription, settings: ExplorationSettings | None = None
 ) -> Array:
     """Actuations (M, 9) of the initial views: a rows x columns grid of camera positions around
-    the home camera, across its view direction, all looking at the fixation point; home first."""
+    the home camera, across its view direction, all looking at the fixation point, home first;
+    then a row of `up_columns` across the home camera looking `look_up` m above it, so what rises
+    above the first views' upper image edge (a board, a branch) is seen before anything moves
+    there."""
     s = settings or ExplorationSettings()
     home = np.asarray(home, dtype=float)
     T0 = camera_of(home, arm)[0]
@@ -106,6 +115,11 @@ def initial_viewpoints(
         if np.linalg.norm(p - c0) < 1e-6:
             continue
         u, res = look_ik(out[-1], p, fix, arm)
+        if res < 0.01 and _in_region(u, home, arm, s):
+            out.append(u)
+    above = fix + np.array([0.0, 0.0, s.look_up])
+    for x in (np.arange(s.up_columns) - (s.up_columns - 1) / 2) * s.spacing:
+        u, res = look_ik(out[-1], c0 + across * x, above, arm)
         if res < 0.01 and _in_region(u, home, arm, s):
             out.append(u)
     return np.array(out)
@@ -162,12 +176,18 @@ def next_best_views(
     settings: ExplorationSettings | None = None,
     candidates: int = 64,
     seed: int = 0,
+    start: Array | None = None,
 ) -> tuple[Array, list[float]]:
     """Up to `count` further viewpoints (M, 9) and their scores, greedily: candidate cameras in
     the ball of `nbv_region` m around the home camera, each looking at `target_hint` or at a
     frontier voxel (unknown, next to free space) ahead of the arm, scored by `visible_unknown`
     (times 0.2 + `target_sight` with a hint: a view that sees the target past what occludes it
-    counts six times one that does not); a chosen view's cells count as seen for the next."""
+    counts six times one that does not); a chosen view's cells count as seen for the next.
+    Every view, and the straight move to it from the one before (from `start` (9,), the arm's
+    configuration now, default `home`), keeps the whole arm `SAFE_MARGIN` m clear of every
+    occupied voxel: exploring never touches what has been seen. (Unknown space counts as clear
+    here, as the home region does: views exist to see it, and the initial views look above the
+    scene too, so what rises into the arm's way has been seen.)"""
     s = settings or ExplorationSettings()
     home = np.asarray(home, dtype=float)
     rng = np.random.default_rng(seed)
@@ -184,6 +204,7 @@ def next_best_views(
     seen_cams = camera_of(visited, arm)[:, :3, 3] if len(visited) else np.zeros((0, 3))
     K = arm.camera.K
     size = (arm.camera.width, arm.camera.height)
+    safe = _SafeMoves(grid, arm)
     pool: list[tuple[Array, Array, Array]] = []
     for _ in range(candidates * 4):
         if len(pool) == candidates:
@@ -197,6 +218,8 @@ def next_best_views(
         u, res = look_ik(home, p, look, arm)
         if res > 0.01 or not np.all((u >= arm.actuation_lower) & (u <= arm.actuation_upper)):
             continue
+        if not safe.pose(u):
+            continue
         pool.append((u, camera_of(u, arm)[0], look))
     work = OccupancyGrid(grid.states.copy(), grid.origin, grid.voxel)
     chosen: list[Array] = []
@@ -206,10 +229,11 @@ def next_best_views(
         if target_hint is None
         else np.array([0.2 + target_sight(grid, T[:3, 3], target_hint) for _, T, _ in pool])
     )
+    here = home if start is None else np.asarray(start, dtype=float)
     while len(chosen) < count and pool:
         scores = [
-            (1 + visible_unknown(work, T, K, size, roi=roi)) * w
-            for (_, T, _), w in zip(pool, sight, strict=True)
+            (1 + visible_unknown(work, T, K, size, roi=roi)) * w if safe.move(here, u) else 0.0
+            for (u, T, _), w in zip(pool, sight, strict=True)
         ]
         best = int(np.argmax(scores))
         if scores[best] == 0:
@@ -217,17 +241,45 @@ def next_best_views(
         u, T, look = pool.pop(best)
         chosen.append(u)
         gains.append(float(scores[best]))
+        here = u
         _mark_seen(work, T, K, size)
         for partner in _stereo_partners(u, T, look, home, arm, s):
-            if len(chosen) < count:
+            if len(chosen) < count and safe.pose(partner) and safe.move(here, partner):
                 chosen.append(partner)  # stereo partners: what the new view sees gets depth
                 gains.append(0.0)
+                here = partner
         sight = np.delete(sight, best)
         keep = [
             i for i, (_, Tv, _) in enumerate(pool) if np.linalg.norm(Tv[:3, 3] - T[:3, 3]) >= 0.04
         ]
         pool, sight = [pool[i] for i in keep], sight[keep]
     return (np.array(chosen) if chosen else np.zeros((0, 9))), gains
+
+
+SAFE_MARGIN = 0.02  # m: exploring keeps the arm this far from anything seen occupied
+SAFE_STEP = 0.005  # m: no point of the arm moves farther between two checked configurations
+
+
+class _SafeMoves:
+    """Whether a viewpoint, and the straight actuation-space move to it, keeps the whole arm
+    (rigid links and the soft segment, as rigid) `SAFE_MARGIN` m clear of the occupied voxels
+    of `grid`, checked every `SAFE_STEP` m of motion."""
+
+    def __init__(self, grid: OccupancyGrid, arm: ArmDescription) -> None:
+        from workers.planning.checker import FeasibilityChecker  # the planner's own checker
+
+        self.checker = FeasibilityChecker(
+            grid, arm, tau=0, rigid_only=True, unknown="free", motion_margin=SAFE_MARGIN
+        )
+
+    def pose(self, u: Array) -> bool:
+        return bool(self.checker.feasible(np.asarray(u, dtype=float)[None])[0])
+
+    def move(self, a: Array, b: Array) -> bool:
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        reach = float(np.max(np.abs(b - a) * self.checker.displacement_per_unit))
+        t = np.linspace(0.0, 1.0, max(2, int(np.ceil(reach / SAFE_STEP)) + 1))[:, None]
+        return bool(self.checker.feasible(a + t * (b - a)).all())
 
 
 def target_sight(grid: OccupancyGrid, camera: Array, target: Array, radius: float = 0.03) -> float:

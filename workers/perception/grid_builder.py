@@ -32,7 +32,10 @@ class GridSettings:
     `unseen_free`, space that no view's field of view (out to `max_depth` m) ever covered is
     free: the operator keeps the workspace outside the scene in front of the camera clear, as
     the home region; what the cameras could have seen but did not (occluded, behind surfaces,
-    no stereo match) stays unknown."""
+    no stereo match) stays unknown, and so does unseen space above and ahead of a view (above
+    its image's upper edge, within its horizontal field of view + `ahead_margin_deg`, out to
+    `max_depth` m): a board that rises above the cameras' upper edge is scene, not clear
+    workspace."""
 
     lower: tuple[float, float, float] = (-0.45, -0.65, -0.04)
     upper: tuple[float, float, float] = (1.2, 0.65, 1.0)
@@ -44,6 +47,7 @@ class GridSettings:
     body_steps: int = 6
     unseen_free: bool = True
     max_depth: float = 1.2
+    ahead_margin_deg: float = 10.0
 
 
 def zbuffer(view: CameraView, cloud: PointCloud, cell: int) -> Array:
@@ -151,10 +155,16 @@ def _unseen_to_free(
     K: NDArray[np.float64],
     size: NDArray[np.float64],
     max_depth: float,
+    centre: NDArray[np.float64],
+    heading: NDArray[np.float64],
+    cos_ahead: NDArray[np.float64],
 ) -> None:
     """Set FREE every UNKNOWN voxel whose centre lies in no view's frustum (V views: world ->
     camera rotations (V, 3, 3) and translations (V, 3), intrinsics (V, 3, 3), image sizes
-    (V, 2) px) between 1 cm and `max_depth` m."""
+    (V, 2) px) between 1 cm and `max_depth` m, and above-ahead of none: above the plane of the
+    view's upper image edge, within `max_depth` m horizontally of its camera centre (V, 3), at
+    a bearing whose cosine to the view's horizontal heading (V, 2) unit is at least
+    `cos_ahead` (V,) (above 1 for views looking straight down: none)."""
     nx, ny, nz = states.shape
     for i in range(nx):
         x = origin[0] + (i + 0.5) * voxel
@@ -165,24 +175,35 @@ def _unseen_to_free(
                     continue
                 z = origin[2] + (k + 0.5) * voxel
                 seen = False
+                above_ahead = False
                 for v in range(R_cam_world.shape[0]):
                     R, t = R_cam_world[v], t_cam_world[v]
                     cz = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z + t[2]
-                    if cz < 0.01 or cz > max_depth:
-                        continue
-                    cx = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z + t[0]
                     cy = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z + t[1]
-                    u = K[v, 0, 0] * cx / cz + K[v, 0, 2]
-                    w = K[v, 1, 1] * cy / cz + K[v, 1, 2]
-                    if 0.0 <= u < size[v, 0] and 0.0 <= w < size[v, 1]:
-                        seen = True
-                        break
-                if not seen:
+                    if 0.01 <= cz <= max_depth:
+                        cx = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z + t[0]
+                        u = K[v, 0, 0] * cx / cz + K[v, 0, 2]
+                        w = K[v, 1, 1] * cy / cz + K[v, 1, 2]
+                        if 0.0 <= u < size[v, 0] and 0.0 <= w < size[v, 1]:
+                            seen = True
+                            break
+                    if above_ahead or cy * K[v, 1, 1] + K[v, 1, 2] * cz >= 0.0:
+                        continue  # below the upper edge's plane (pixel row v >= 0)
+                    dx, dy = x - centre[v, 0], y - centre[v, 1]
+                    r = np.sqrt(dx * dx + dy * dy)
+                    if 1e-6 < r <= max_depth and dx * heading[v, 0] + dy * heading[v, 1] >= (
+                        cos_ahead[v] * r
+                    ):
+                        above_ahead = True
+                if not seen and not above_ahead:
                     states[i, j, k] = 1
 
 
-def free_unseen(grid: OccupancyGrid, views: list[CameraView], max_depth: float) -> None:
-    """Mark FREE the unknown voxels outside every view's field of view (in place)."""
+def free_unseen(
+    grid: OccupancyGrid, views: list[CameraView], max_depth: float, ahead_margin_deg: float = 10.0
+) -> None:
+    """Mark FREE the unknown voxels outside every view's field of view and not above-ahead of
+    any view (in place; see `GridSettings`)."""
     if not views:
         grid.states[grid.states == UNKNOWN] = FREE
         return
@@ -190,6 +211,12 @@ def free_unseen(grid: OccupancyGrid, views: list[CameraView], max_depth: float) 
     t = np.stack([-v.T_world_cam[:3, :3].T @ v.T_world_cam[:3, 3] for v in views])
     K = np.stack([v.K for v in views]).astype(np.float64)
     size = np.array([[v.rgb.shape[1], v.rgb.shape[0]] for v in views], dtype=np.float64)
+    centre = np.stack([v.T_world_cam[:3, 3] for v in views]).astype(np.float64)
+    fwd = np.stack([v.T_world_cam[:2, 2] for v in views]).astype(np.float64)
+    norm = np.linalg.norm(fwd, axis=1, keepdims=True)
+    heading = np.where(norm > 0.3, fwd / np.maximum(norm, 1e-9), 0.0)
+    half = np.arctan(size[:, 0] / (2.0 * K[:, 0, 0])) + np.radians(ahead_margin_deg)
+    cos_ahead = np.where(norm[:, 0] > 0.3, np.cos(np.minimum(half, np.pi)), 2.0)
     _unseen_to_free(
         grid.states,
         np.asarray(grid.origin, np.float64),
@@ -199,6 +226,9 @@ def free_unseen(grid: OccupancyGrid, views: list[CameraView], max_depth: float) 
         K,
         size,
         float(max_depth),
+        centre,
+        np.ascontiguousarray(heading),
+        np.ascontiguousarray(cos_ahead),
     )
 
 
@@ -228,5 +258,5 @@ def build_grid(
     if visited is not None and arm is not None and len(visited):
         mark_body(grid, swept(np.asarray(visited, float), s.body_steps), arm, s.body_margin)
     if s.unseen_free:
-        free_unseen(grid, views, s.max_depth)
+        free_unseen(grid, views, s.max_depth, s.ahead_margin_deg)
     return grid

@@ -94,7 +94,9 @@ def perceive(
         rounds += 1
         t5 = time.perf_counter()
         hint = None if reply.hint is None else np.asarray(reply.hint)
-        more, _ = next_best_views(grid, home, visited, arm.arm, nbv_count, hint, seed=rounds)
+        more, _ = next_best_views(
+            grid, home, visited, arm.arm, nbv_count, hint, seed=rounds, start=visited[-1]
+        )
         if len(more) == 0:
             break
         new_views, new_applied = capture_at(arm, more)

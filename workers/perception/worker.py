@@ -48,7 +48,10 @@ class PerceptionService:
             coverage = [0.0] * len(vps)
         else:
             hint = None if req.target_hint is None else np.asarray(req.target_hint)
-            vps, coverage = next_best_views(grid, home, visited, self.arm, req.count, hint)
+            start = visited[-1] if visited is not None and len(visited) else None
+            vps, coverage = next_best_views(
+                grid, home, visited, self.arm, req.count, hint, start=start
+            )
         return encode_viewpoints(vps, coverage, {"viewpoints_s": time.perf_counter() - t0})
 
     def reconstruct(self, data: bytes) -> bytes:

@@ -58,6 +58,26 @@ def test_only_what_no_camera_could_see_is_assumed_free():
     assert grid.lookup(np.stack([ahead, behind])).tolist() == [UNKNOWN, FREE]
 
 
+def test_unseen_space_above_and_ahead_of_the_views_stays_unknown():
+    tex = texture()
+    views = [render_plane(T, tex) for T in camera_grid(2, 1)]
+    grid = build_grid(PointCloud.empty(), views, GridSettings(unseen_free=True))
+    T = views[0].T_world_cam
+    assert np.linalg.norm(T[:2, 2]) > 0.3  # the views look ahead, not straight down
+    up, down = T[:3, :3] @ [0.0, -0.2, 0.2], T[:3, :3] @ [0.0, 0.2, 0.2]  # above / below the image
+    above, below = T[:3, 3] + up, T[:3, 3] + down
+    for p in (above, below):  # out of every view
+        for v in views:
+            c = v.T_world_cam[:3, :3].T @ (p - v.T_world_cam[:3, 3])
+            row = v.K[1, 1] * c[1] / c[2] + v.K[1, 2]
+            assert c[2] <= 0 or not 0 <= row < v.rgb.shape[0]
+    # a board rising above the cameras' upper edge could be there; under the lower edge, beside
+    # the camera, is the arm's own side of the scene
+    assert grid.lookup(np.stack([above, below])).tolist() == [UNKNOWN, FREE]
+    flat = build_grid(PointCloud.empty(), views, GridSettings(unseen_free=True, max_depth=0.1))
+    assert flat.lookup(above[None])[0] == FREE  # beyond max_depth: not ahead of anything
+
+
 def test_the_arm_body_is_free_space():
     grid = build_grid(PointCloud.empty(), [], GridSettings(), HOME[None], DEFAULT_ARM)
     bb = backbone_points(HOME, DEFAULT_ARM).points[0]
