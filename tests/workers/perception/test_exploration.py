@@ -1,6 +1,8 @@
 """Exploration viewpoints: the initial set around home (stereo-ready, looking above the scene
 too) and next-best views that never bring the arm near what has been seen."""
 
+import itertools
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -60,7 +62,7 @@ def test_next_best_views_keep_the_arm_clear_of_everything_seen():
     occ = grid.centers(np.argwhere(grid.states == OCCUPIED))
     tree = cKDTree(occ)
     path = [start, *views]
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         moves = a + np.linspace(0, 1, 40)[:, None] * (b - a)
         bb = backbone_points(moves, ARM)
         d, _ = tree.query(bb.points.reshape(-1, 3))
