@@ -46,6 +46,13 @@ class ReachOptions(BaseModel):
     views: Int = Field(16, ge=1, le=24, description="initial exploration viewpoints")
     extra_views: Int = Field(6, ge=1, le=24, description="next-best views per extra round")
     explore_rounds: Int = Field(2, ge=0, le=5, description="extra rounds when not found")
+    look_rounds: Int = Field(
+        2,
+        ge=0,
+        le=4,
+        description="after no plan: rounds of next-best views aimed where unknown space "
+        "blocked the goal configurations, each followed by planning again",
+    )
     plan_attempts: Int = Field(3, ge=1, le=8, description="planning attempts (replans)")
     approach: Literal["touch", "standoff"] = Field(
         "touch",

@@ -25,6 +25,15 @@ class ReachFailedError(HyReachError):
     """A reach ends FAILED with this reason (a sentence a person can act on)."""
 
 
+class NoPlanError(ReachFailedError):
+    """Every planning attempt failed; `look_at` (world m), when the planner gave one, is where
+    unknown space blocked the goal configurations most."""
+
+    def __init__(self, message: str, look_at: tuple[float, float, float] | None = None) -> None:
+        super().__init__(message)
+        self.look_at = look_at
+
+
 @dataclass
 class JobContext:
     job_id: str

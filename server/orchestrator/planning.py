@@ -6,7 +6,9 @@ a bounded number of times.
 A plan whose goal configuration lies outside the range the learned controller was trained on
 (`workers.control.sweep`) may not be reachable in closed loop; such a plan is kept only when
 no attempt gives one inside it; the planner is handed that range as its preferred goal region
-(IK seeds drawn there, solutions inside it ranked first)."""
+(IK seeds drawn there, solutions inside it ranked first). When every attempt fails, the
+`NoPlanError` carries where unknown space blocked the goal configurations (the first attempt
+that said so), for the reach to look there and plan again."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import numpy as np
 from hyreach.goals import GoalCandidate
 from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
-from server.orchestrator.context import PLANNING, JobContext, ReachFailedError
+from server.orchestrator.context import PLANNING, JobContext, NoPlanError, ReachFailedError
 from server.schemas import JobState
 from workers.control.sweep import SweepSpec
 from workers.perception.messages import DetectionReply
@@ -49,6 +51,7 @@ async def plan_reach(
     sets = [(n, c) for n, c in order if c]
     fallback: tuple[Plan, GoalCandidate] | None = None
     reasons: list[str] = []
+    look_at: tuple[float, float, float] | None = None
     lo, hi = controller_range()
     region = (tuple(lo.tolist()), tuple(hi.tolist()))
     for attempt in range(opts.plan_attempts):
@@ -68,12 +71,14 @@ async def plan_reach(
                 plan = decode_reply(data)
             except PlanningError as exc:
                 reasons.append(exc.reason)
+                look_at = look_at or exc.look_at
                 ctx.emit(
                     "plan_failed",
                     attempt=attempt,
                     candidates=name,
                     reason=exc.reason,
                     message=str(exc),
+                    look_at=exc.look_at,
                 )
                 if exc.reason == "start_infeasible":
                     raise ReachFailedError(
@@ -101,6 +106,6 @@ async def plan_reach(
             fallback = fallback or (plan, cand)
     if fallback is not None:
         return fallback
-    raise ReachFailedError(
-        f"no plan after {len(reasons)} attempts ({', '.join(sorted(set(reasons)))})"
+    raise NoPlanError(
+        f"no plan after {len(reasons)} attempts ({', '.join(sorted(set(reasons)))})", look_at
     )

@@ -8,13 +8,15 @@ import time
 import numpy as np
 
 from hyreach.errors import HyReachError
-from server.orchestrator.context import ARM, ArmLink, JobContext, ReachFailedError
+from server.orchestrator.context import ARM, ArmLink, JobContext, NoPlanError, ReachFailedError
 from server.orchestrator.executing import execute
 from server.orchestrator.pictures import path_picture
 from server.orchestrator.planning import plan_reach
 from server.orchestrator.scoring import Scorer
-from server.orchestrator.sensing import Scene, find_goal
+from server.orchestrator.sensing import Scene, detect, explore, find_goal, reconstruct
 from server.schemas import ReachResult
+from workers.perception.messages import MAX_VIEWS, DetectionReply
+from workers.planning.problem import Plan
 
 SUCCESS_TOLERANCE_M = 0.02  # sensed tip to the final waypoint or the perceived surface, for DONE
 
@@ -46,13 +48,39 @@ async def run_reach(ctx: JobContext) -> ReachResult:
         arm.close()
 
 
+async def plan_looking(
+    ctx: JobContext, arm: ArmLink, scene: Scene, detection: DetectionReply
+) -> tuple[Plan, DetectionReply]:
+    """PLANNING, and when no plan is found because unknown space blocks the goal
+    configurations, up to `look_rounds` times: next-best views aimed where it blocks them
+    (the planner's `look_at`), the grid rebuilt, the goal located again, and planning again.
+    Returns the plan and the detection it was planned for."""
+    opts = ctx.request.options
+    for look in range(opts.look_rounds + 1):
+        assert scene.grid is not None
+        try:
+            plan, _ = await plan_reach(ctx, scene.grid, scene.home, detection)
+            return plan, detection
+        except NoPlanError as exc:
+            if exc.look_at is None or look == opts.look_rounds or len(scene.views) >= MAX_VIEWS:
+                raise
+            ctx.emit("look_again", round=look + 1, look_at=exc.look_at, reason=str(exc))
+            round_ = opts.explore_rounds + 1 + look  # numbered after the finding rounds
+            await explore(ctx, arm, scene, opts.extra_views, round_, exc.look_at)
+            await reconstruct(ctx, scene)
+            again = await detect(ctx, scene)
+            if again.found and (again.candidates or again.touch):
+                detection = again  # located again on the better grid
+    raise AssertionError("unreachable")  # the loop returns or raises
+
+
 async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float) -> ReachResult:
     """The stages after the reset (and the first truth reading, when scoring)."""
     js = await arm.run("joint_state")
     scene = Scene(home=np.r_[js.positions, js.pressures].astype(float))
     detection = await find_goal(ctx, arm, scene)
+    plan, detection = await plan_looking(ctx, arm, scene, detection)
     assert scene.grid is not None and detection.target is not None
-    plan, _ = await plan_reach(ctx, scene.grid, scene.home, detection)
     path = plan.tip_poses[1:] if len(plan.tip_poses) > 1 else plan.tip_poses
     planned = plan.waypoints[1:] if len(plan.waypoints) > 1 else plan.waypoints
     if scorer is not None:

@@ -13,10 +13,11 @@ a wider region by how many unknown grid cells they would see.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from hyreach.arm_description import N_JOINTS, ArmDescription
-from hyreach.backbone import tip_pose
+from hyreach.backbone import backbone_points, tip_pose
 from hyreach.occupancy import OCCUPIED, UNKNOWN, OccupancyGrid
 from hyreach.se3 import Array
 
@@ -183,11 +184,12 @@ def next_best_views(
     frontier voxel (unknown, next to free space) ahead of the arm, scored by `visible_unknown`
     (times 0.2 + `target_sight` with a hint: a view that sees the target past what occludes it
     counts six times one that does not); a chosen view's cells count as seen for the next.
-    Every view, and the straight move to it from the one before (from `start` (9,), the arm's
-    configuration now, default `home`), keeps the whole arm `SAFE_MARGIN` m clear of every
-    occupied voxel: exploring never touches what has been seen. (Unknown space counts as clear
-    here, as the home region does: views exist to see it, and the initial views look above the
-    scene too, so what rises into the arm's way has been seen.)"""
+    Every view, the straight move to it from the one before (from `start` (9,), the arm's
+    configuration now, default `home`) and the move from it back to `home`, keep the whole arm
+    `SAFE_MARGIN` m clear of every occupied voxel: exploring never touches what has been
+    seen. (Unknown space counts as clear here, as the home region does: views exist to see
+    it, and the initial views look above the scene too, so what rises into the arm's way has
+    been seen.)"""
     s = settings or ExplorationSettings()
     home = np.asarray(home, dtype=float)
     rng = np.random.default_rng(seed)
@@ -232,7 +234,9 @@ def next_best_views(
     here = home if start is None else np.asarray(start, dtype=float)
     while len(chosen) < count and pool:
         scores = [
-            (1 + visible_unknown(work, T, K, size, roi=roi)) * w if safe.move(here, u) else 0.0
+            (1 + visible_unknown(work, T, K, size, roi=roi)) * w
+            if safe.move(here, u) and safe.move(u, home)
+            else 0.0
             for (u, T, _), w in zip(pool, sight, strict=True)
         ]
         best = int(np.argmax(scores))
@@ -244,7 +248,12 @@ def next_best_views(
         here = u
         _mark_seen(work, T, K, size)
         for partner in _stereo_partners(u, T, look, home, arm, s):
-            if len(chosen) < count and safe.pose(partner) and safe.move(here, partner):
+            if (
+                len(chosen) < count
+                and safe.pose(partner)
+                and safe.move(here, partner)
+                and safe.move(partner, home)
+            ):
                 chosen.append(partner)  # stereo partners: what the new view sees gets depth
                 gains.append(0.0)
                 here = partner
@@ -262,24 +271,36 @@ SAFE_STEP = 0.005  # m: no point of the arm moves farther between two checked co
 
 class _SafeMoves:
     """Whether a viewpoint, and the straight actuation-space move to it, keeps the whole arm
-    (rigid links and the soft segment, as rigid) `SAFE_MARGIN` m clear of the occupied voxels
-    of `grid`, checked every `SAFE_STEP` m of motion."""
+    (its backbone samples, each with its link's radius plus half the gap to the next sample)
+    `SAFE_MARGIN` m clear of the occupied voxels of `grid`, checked every `SAFE_STEP` m of
+    motion (a bound: a joint moves no point farther than the arm's length per radian, a chamber
+    bends the tip by at most twice the segment's length over its pressure range)."""
 
     def __init__(self, grid: OccupancyGrid, arm: ArmDescription) -> None:
-        from workers.planning.checker import FeasibilityChecker  # the planner's own checker
+        self.grid, self.arm = grid, arm
+        self.clearance = grid.clearance("free")
+        length = float(np.abs(arm.dh[:, :2]).sum() + arm.rigid.mount_length + arm.soft.length)
+        per_kpa = 2.0 * arm.soft.length / arm.soft.pressure_max
+        self.per_unit = np.r_[np.full(N_JOINTS, length), np.full(3, per_kpa)]
 
-        self.checker = FeasibilityChecker(
-            grid, arm, tau=0, rigid_only=True, unknown="free", motion_margin=SAFE_MARGIN
-        )
+    def _clear(self, u: Array) -> NDArray[np.bool_]:
+        bb = backbone_points(np.atleast_2d(u), self.arm)
+        gap = np.linalg.norm(np.diff(bb.points, axis=1), axis=-1)  # (B, N - 1)
+        half = 0.5 * np.maximum(np.pad(gap, ((0, 0), (0, 1))), np.pad(gap, ((0, 0), (1, 0))))
+        need = bb.radii[None] + half + SAFE_MARGIN
+        idx, inside = self.grid.index(bb.points)
+        idx = np.clip(idx, 0, np.asarray(self.grid.shape) - 1)
+        c = self.clearance[idx[..., 0], idx[..., 1], idx[..., 2]]
+        return np.all(~inside | (c >= need), axis=1)
 
     def pose(self, u: Array) -> bool:
-        return bool(self.checker.feasible(np.asarray(u, dtype=float)[None])[0])
+        return bool(self._clear(np.asarray(u, dtype=float)[None])[0])
 
     def move(self, a: Array, b: Array) -> bool:
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        reach = float(np.max(np.abs(b - a) * self.checker.displacement_per_unit))
+        reach = float(np.max(np.abs(b - a) * self.per_unit))
         t = np.linspace(0.0, 1.0, max(2, int(np.ceil(reach / SAFE_STEP)) + 1))[:, None]
-        return bool(self.checker.feasible(a + t * (b - a)).all())
+        return bool(self._clear(a + t * (b - a)).all())
 
 
 def target_sight(grid: OccupancyGrid, camera: Array, target: Array, radius: float = 0.03) -> float:

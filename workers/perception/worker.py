@@ -48,10 +48,8 @@ class PerceptionService:
             coverage = [0.0] * len(vps)
         else:
             hint = None if req.target_hint is None else np.asarray(req.target_hint)
-            start = visited[-1] if visited is not None and len(visited) else None
-            vps, coverage = next_best_views(
-                grid, home, visited, self.arm, req.count, hint, start=start
-            )
+            # the service's arm waits at home between rounds: the views start (and end) there
+            vps, coverage = next_best_views(grid, home, visited, self.arm, req.count, hint)
         return encode_viewpoints(vps, coverage, {"viewpoints_s": time.perf_counter() - t0})
 
     def reconstruct(self, data: bytes) -> bytes:

@@ -19,6 +19,7 @@ import numpy as np
 from hyreach.arm_description import N_JOINTS, ArmDescription
 from hyreach.backbone import tip_pose
 from hyreach.se3 import Array
+from workers.planning.blockers import unknown_hotspot
 from workers.planning.checker import FeasibilityChecker
 from workers.planning.ik import solve_ik
 from workers.planning.problem import GoalCandidate, PlannerSettings, PlanningError
@@ -29,6 +30,7 @@ GOAL_CANDIDATES_USED = 3
 TILT_SHARE = 0.8  # tilts up to this share of the candidate's angle tolerance
 SEEDS_PER_TILT = 4
 IK_TIME_SHARE = 0.3  # of the time budget: later rounds stop once IK has used this much
+MAX_REJECTED_KEPT = 256  # refused IK solutions kept to say where unknown space blocks them
 
 
 def tilted(a: Array, angle: Array, azimuth: Array) -> Array:
@@ -139,8 +141,11 @@ def goal_configurations(
     candidate is done once it has solutions (inside the region, when one is preferred). The
     search stops after a round that found any (with a region: any inside it, or any at all
     from round 2 on), once `GOAL_CANDIDATES_USED` candidates are done, after `IK_ROUNDS`
-    rounds, or (from round 2 on) once IK has used `IK_TIME_SHARE` of the time budget."""
+    rounds, or (from round 2 on) once IK has used `IK_TIME_SHARE` of the time budget. With no
+    solution at all, the `PlanningError` says where unknown space blocked the refused ones most
+    (`look_at`, from `blockers.unknown_hotspot`), when it did."""
     found: dict[int, Array] = {}
+    rejected: list[Array] = []  # IK solutions the checker refused (up to MAX_REJECTED_KEPT)
     t0 = time.perf_counter()
     n = settings.ik_seeds
     region = preferred_region(settings, lower, upper)
@@ -159,7 +164,11 @@ def goal_configurations(
             u = _solve(arm, cand, seeds[:half], lower, upper, False, rng)
             if half < n:
                 u = np.concatenate([u, _solve(arm, cand, seeds[half:], lower, upper, True, rng)])
-            u = u[checker.feasible(u)] if len(u) else u
+            if len(u):
+                ok = checker.feasible(u)
+                if sum(map(len, rejected)) < MAX_REJECTED_KEPT:
+                    rejected.append(u[~ok])
+                u = u[ok]
             if ci in found:
                 u = np.concatenate([found[ci], u])
             if len(u):
@@ -170,9 +179,17 @@ def goal_configurations(
     sols = [found[ci] for ci in sorted(found)]
     owner = [ci for ci in sorted(found) for _ in range(len(found[ci]))]
     if not sols or not owner:
+        spot = unknown_hotspot(checker, np.concatenate(rejected)) if rejected else None
+        where = (
+            ""
+            if spot is None
+            else "; unknown space blocks the rigid links most near "
+            f"({spot[0]:.2f}, {spot[1]:.2f}, {spot[2]:.2f}) m"
+        )
         raise PlanningError(
             "no_goal_configuration",
             "no feasible arm configuration reaches any goal "
-            "candidate (out of reach, or only through obstacles)",
+            f"candidate (out of reach, or only through obstacles){where}",
+            look_at=None if spot is None else (float(spot[0]), float(spot[1]), float(spot[2])),
         )
     return np.concatenate(sols), np.asarray(owner)

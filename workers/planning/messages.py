@@ -35,6 +35,9 @@ class PlanReply(BaseModel):
     ok: bool
     reason: str = ""
     message: str = ""
+    look_at: tuple[float, float, float] | None = Field(
+        None, description="on failure: where unknown space blocked the goal configurations, m"
+    )
     cost: float = 0.0
     raw_cost: float = 0.0
     goal_index: int = -1
@@ -72,7 +75,8 @@ def decode_request(data: bytes) -> tuple[PlanRequest, OccupancyGrid]:
 def encode_reply(plan: Plan | None, error: PlanningError | None = None) -> bytes:
     if plan is None:
         assert error is not None
-        return pack(PLAN_REPLY, PlanReply(ok=False, reason=error.reason, message=str(error)))
+        rep = PlanReply(ok=False, reason=error.reason, message=str(error), look_at=error.look_at)
+        return pack(PLAN_REPLY, rep)
     body = PlanReply(
         ok=True,
         cost=plan.cost,
@@ -97,7 +101,7 @@ def decode_reply(data: bytes) -> Plan:
         raise WireError(f"expected a {PLAN_REPLY}, got {kind!r}")
     rep = PlanReply.model_validate(body)
     if not rep.ok:
-        raise PlanningError(rep.reason, rep.message)
+        raise PlanningError(rep.reason, rep.message, rep.look_at)
     return Plan(
         waypoints=arrays["waypoints"],
         tip_poses=arrays["tip_poses"],

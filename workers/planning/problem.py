@@ -21,11 +21,16 @@ HOME = (2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0.0, 0.0, 0.0, 0.0)
 
 class PlanningError(HyReachError):
     """No plan: `reason` is a short code the orchestrator can act on ("start_infeasible",
-    "no_goal_configuration", "budget_exhausted"); the message says it for a person."""
+    "no_goal_configuration", "budget_exhausted"); the message says it for a person; `look_at`
+    (world m), when set, is where unknown space blocked the goal configurations most: a view
+    of it may turn it into free space."""
 
-    def __init__(self, reason: str, message: str) -> None:
+    def __init__(
+        self, reason: str, message: str, look_at: tuple[float, float, float] | None = None
+    ) -> None:
         super().__init__(message)
         self.reason = reason
+        self.look_at = look_at
 
 
 class PlannerSettings(BaseModel):

@@ -61,7 +61,7 @@ def test_next_best_views_keep_the_arm_clear_of_everything_seen():
     assert len(views) > 0 and gains[0] > 0
     occ = grid.centers(np.argwhere(grid.states == OCCUPIED))
     tree = cKDTree(occ)
-    path = [start, *views]
+    path = [start, *views, HOME]  # from where the arm is, through the views, back home
     for a, b in itertools.pairwise(path):
         moves = a + np.linspace(0, 1, 40)[:, None] * (b - a)
         bb = backbone_points(moves, ARM)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hyreach import DEFAULT_ARM
+from hyreach.occupancy import UNKNOWN
 from hyreach.wire import WireError, pack, unpack
 from workers.planning.messages import decode_reply, encode_request
 from workers.planning.problem import GoalCandidate, PlannerSettings, PlanningError
@@ -26,6 +27,16 @@ def test_service_plans_from_scripted_messages(scene_grids, home):
     with pytest.raises(PlanningError) as err:
         decode_reply(service.plan(encode_request(grid, home, far)))
     assert err.value.reason == "no_goal_configuration"
+    assert err.value.look_at is None  # the table is seen: no view would help
+    # behind unknown space, the reply says where to look
+    from .test_blockers import GOAL, _grid
+
+    fog = _grid(UNKNOWN)
+    with pytest.raises(PlanningError) as err:
+        decode_reply(
+            service.plan(encode_request(fog, home, [GOAL], PlannerSettings(time_budget=1)))
+        )
+    assert err.value.look_at is not None and len(err.value.look_at) == 3
     # malformed requests are refused with the field named
     with pytest.raises(WireError):
         service.plan(pack("plan_request", {"start": [0] * 9}))

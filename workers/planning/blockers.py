@@ -1,0 +1,59 @@
+"""Where unknown space stands in the way: when no goal configuration is feasible, the IK
+solutions that failed only because unknown voxels count as occupied for the rigid links say
+where a further view would help. The orchestrator aims next-best views there and replans."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from hyreach.backbone import rigid_polyline
+from hyreach.se3 import Array
+from workers.planning.checker import FeasibilityChecker
+
+HOTSPOT_RADIUS = 0.05  # m: blocked samples within this of each other count as one place
+
+
+def unknown_blocked_samples(checker: FeasibilityChecker, configs: Array) -> list[Array]:
+    """Per configuration (B, 9) that is infeasible only because of unknown voxels (its rigid
+    links clear of every occupied voxel, its soft samples within tau with unknown counted as
+    free), the world positions (k, 3) m of the rigid samples that unknown voxels block."""
+    grid, arm = checker.grid, checker.arm
+    u = np.atleast_2d(np.asarray(configs, dtype=float))
+    if not len(u):
+        return []
+    poly = rigid_polyline(u, arm)
+    seg, frac = checker._rigid_seg, checker._rigid_frac
+    pts = poly[:, seg] + frac[None, :, None] * (poly[:, seg + 1] - poly[:, seg])  # (B, R, 3)
+    need = checker._rigid_need[None] / 1000.0
+    shape = np.asarray(grid.shape)
+    idx, inside = grid.index(pts.reshape(-1, 3))
+    idx = np.clip(idx, 0, shape - 1)
+    c_occ = grid.clearance("occupied")[idx[:, 0], idx[:, 1], idx[:, 2]].reshape(pts.shape[:2])
+    c_free = grid.clearance("free")[idx[:, 0], idx[:, 1], idx[:, 2]].reshape(pts.shape[:2])
+    inside = inside.reshape(pts.shape[:2])
+    by_unknown = inside & (c_occ < need) & (c_free >= need)
+    by_occupied = inside & (c_free < need)
+    out = []
+    for b in range(len(u)):
+        if by_unknown[b].any() and not by_occupied[b].any():
+            out.append(pts[b, by_unknown[b]])
+    return out
+
+
+def unknown_hotspot(checker: FeasibilityChecker, configs: Array) -> Array | None:
+    """The place (3,) m where unknown space blocks the most configurations (B, 9): the mean of
+    the blocked rigid samples within `HOTSPOT_RADIUS` of the sample that has samples of the
+    most configurations that near; None when unknown space blocks none of them."""
+    per_config = unknown_blocked_samples(checker, configs)
+    if not per_config:
+        return None
+    pts = np.concatenate(per_config)
+    owner = np.concatenate([np.full(len(p), i) for i, p in enumerate(per_config)])
+    if len(pts) > 2000:  # a subsample is as good a vote and keeps the pairwise step small
+        keep = np.random.default_rng(0).choice(len(pts), 2000, replace=False)
+        pts, owner = pts[keep], owner[keep]
+    near = cKDTree(pts).query_ball_point(pts, HOTSPOT_RADIUS)
+    votes = [np.unique(owner[row]).size for row in near]
+    best = int(np.argmax(votes))
+    return np.asarray(pts[near[best]].mean(axis=0), dtype=float)
