@@ -160,6 +160,7 @@ EventType = Literal[
     "detection",
     "plan",
     "plan_failed",
+    "look_again",
     "waypoint",
     "execution",
     "worker_failover",

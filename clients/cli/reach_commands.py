@@ -72,6 +72,9 @@ def follow(client: Any, job_id: str, out: Path | None, quiet: bool) -> dict[str,
                 console.log(f"plan: {d['waypoints']} waypoints, cost {d['cost']:.3f}")
             elif ev.type in ("plan_failed", "worker_failover"):
                 console.log(f"{ev.type}: {d.get('reason') or d.get('why')}")
+            elif ev.type == "look_again":
+                at = ", ".join(f"{v:.2f}" for v in d["look_at"])
+                console.log(f"no plan: looking again at ({at}) m, round {d['round']}")
             elif ev.type == "waypoint":
                 bar.update(waypoints, completed=d["index"] + 1)
             elif ev.type == "final":
