@@ -30,7 +30,10 @@ def test_one_trial_per_scene_through_the_service(tmp_path, capsys):
         assert r.rigid_contacts is not None and r.soft_contacts is not None
         assert r.visible_pixels is not None and r.timings_s.get("reset") is not None
         assert "EXPLORING" in r.stage_s and r.wall_s > 0
-        assert r.sr_2cm == (r.trans_err_cm <= 2.0 and r.visible_pixels >= 50)
+        # SR@2cm needs 2 cm; 50 goal pixels suffice for sight (at close range, where no render
+        # shows the goal, its centre ahead of the camera does instead: hyreach.scoring)
+        assert not r.sr_2cm or r.trans_err_cm <= 2.0
+        assert r.sr_2cm or not (r.trans_err_cm <= 2.0 and r.visible_pixels >= 50)
         assert "events.jsonl" in r.artifacts and "tip_start.png" in r.artifacts
         if r.state == "FAILED":
             assert r.reason and r.failed_stage
