@@ -40,6 +40,9 @@ class ExplorationSettings(BaseModel):
     )
     nbv_region: float = Field(0.2, gt=0.01, le=0.5, description="NBV candidates within, m")
     min_height: float = Field(0.12, description="lowest camera height, m (world z)")
+    mount_z: float = Field(
+        0.0, description="height of the surface the arm stands on (its base frame's), m"
+    )
     roi_radius: float = Field(
         0.3, gt=0.05, le=1.0, description="NBV looks at and counts cells within this of fixation, m"
     )
@@ -186,10 +189,10 @@ def next_best_views(
     counts six times one that does not); a chosen view's cells count as seen for the next.
     Every view, the straight move to it from the one before (from `start` (9,), the arm's
     configuration now, default `home`) and the move from it back to `home`, keep the whole arm
-    `SAFE_MARGIN` m clear of every occupied voxel: exploring never touches what has been
-    seen. (Unknown space counts as clear here, as the home region does: views exist to see
-    it, and the initial views look above the scene too, so what rises into the arm's way has
-    been seen.)"""
+    `SAFE_MARGIN` m clear of every occupied voxel and of the surface the arm stands on:
+    exploring never touches what has been seen. (Unknown space counts as clear here, as the
+    home region does: views exist to see it, and the initial views look above the scene too,
+    so what rises into the arm's way has been seen.)"""
     s = settings or ExplorationSettings()
     home = np.asarray(home, dtype=float)
     rng = np.random.default_rng(seed)
@@ -206,7 +209,7 @@ def next_best_views(
     seen_cams = camera_of(visited, arm)[:, :3, 3] if len(visited) else np.zeros((0, 3))
     K = arm.camera.K
     size = (arm.camera.width, arm.camera.height)
-    safe = _SafeMoves(grid, arm)
+    safe = _SafeMoves(grid, arm, s.mount_z)
     pool: list[tuple[Array, Array, Array]] = []
     for _ in range(candidates * 4):
         if len(pool) == candidates:
@@ -272,12 +275,14 @@ SAFE_STEP = 0.005  # m: no point of the arm moves farther between two checked co
 class _SafeMoves:
     """Whether a viewpoint, and the straight actuation-space move to it, keeps the whole arm
     (its backbone samples, each with its link's radius plus half the gap to the next sample)
-    `SAFE_MARGIN` m clear of the occupied voxels of `grid`, checked every `SAFE_STEP` m of
-    motion (a bound: a joint moves no point farther than the arm's length per radian, a chamber
-    bends the tip by at most twice the segment's length over its pressure range)."""
+    `SAFE_MARGIN` m clear of the occupied voxels of `grid` and above the surface the arm stands
+    on (`mount_z`, where the cameras may not have seen it: the table under the arm; the base
+    column stands on it), checked every `SAFE_STEP` m of motion (a bound: a joint moves no
+    point farther than the arm's length per radian, a chamber bends the tip by at most twice
+    the segment's length over its pressure range)."""
 
-    def __init__(self, grid: OccupancyGrid, arm: ArmDescription) -> None:
-        self.grid, self.arm = grid, arm
+    def __init__(self, grid: OccupancyGrid, arm: ArmDescription, mount_z: float = 0.0) -> None:
+        self.grid, self.arm, self.mount_z = grid, arm, mount_z
         self.clearance = grid.clearance("free")
         length = float(np.abs(arm.dh[:, :2]).sum() + arm.rigid.mount_length + arm.soft.length)
         per_kpa = 2.0 * arm.soft.length / arm.soft.pressure_max
@@ -291,7 +296,9 @@ class _SafeMoves:
         idx, inside = self.grid.index(bb.points)
         idx = np.clip(idx, 0, np.asarray(self.grid.shape) - 1)
         c = self.clearance[idx[..., 0], idx[..., 1], idx[..., 2]]
-        return np.all(~inside | (c >= need), axis=1)
+        column = np.hypot(bb.points[..., 0], bb.points[..., 1]) < 1e-3  # the base, on the mount
+        above = column | (bb.points[..., 2] - self.mount_z >= need)
+        return np.all((~inside | (c >= need)) & above, axis=1)
 
     def pose(self, u: Array) -> bool:
         return bool(self._clear(np.asarray(u, dtype=float)[None])[0])

@@ -68,3 +68,6 @@ def test_next_best_views_keep_the_arm_clear_of_everything_seen():
         d, _ = tree.query(bb.points.reshape(-1, 3))
         clearance = d.reshape(len(moves), -1) - grid.voxel * np.sqrt(3) / 2
         assert np.all(clearance >= bb.radii[None] + SAFE_MARGIN - 0.005)
+        # and above the table the arm stands on (z = 0), which this grid never saw
+        column = np.hypot(bb.points[..., 0], bb.points[..., 1]) < 1e-3
+        assert np.all(column | (bb.points[..., 2] >= bb.radii[None] + SAFE_MARGIN - 0.005))
