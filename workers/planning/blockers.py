@@ -15,9 +15,10 @@ HOTSPOT_RADIUS = 0.05  # m: blocked samples within this of each other count as o
 
 
 def unknown_blocked_samples(checker: FeasibilityChecker, configs: Array) -> list[Array]:
-    """Per configuration (B, 9) that is infeasible only because of unknown voxels (its rigid
-    links clear of every occupied voxel, its soft samples within tau with unknown counted as
-    free), the world positions (k, 3) m of the rigid samples that unknown voxels block."""
+    """Per configuration (B, 9) whose rigid links are blocked only by unknown voxels (every
+    rigid sample clear of occupied voxels, some within their need of an unknown one; the soft
+    segment is not looked at), the world positions (k, 3) m of the rigid samples that unknown
+    voxels block."""
     grid, arm = checker.grid, checker.arm
     u = np.atleast_2d(np.asarray(configs, dtype=float))
     if not len(u):
