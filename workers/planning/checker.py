@@ -29,7 +29,7 @@ from hyreach.arm_description import N_ACTUATIONS, ArmDescription
 from hyreach.errors import LimitError
 from hyreach.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, UnknownPolicy
 from hyreach.se3 import Array
-from workers.planning.kernels import MODE_POINTS, MODE_TIP, MODE_TUBE, check_batch
+from workers.planning.kernels import MODE_POINTS, MODE_TIP, MODE_TUBE, check_batch, check_edges
 
 CheckMode = Literal["tube", "points", "tip"]
 _MODES = {"tube": MODE_TUBE, "points": MODE_POINTS, "tip": MODE_TIP}
@@ -54,6 +54,7 @@ def _clearance_mm(grid: OccupancyGrid, unknown: UnknownPolicy) -> NDArray[np.uin
 
 
 GROUP_SPAN = 0.12  # m: rigid samples are checked in chunks of this length, middle first
+SOFT_GROUP_SPAN = 0.05  # m of arc: soft samples likewise
 CARVE_REACH = 0.08  # m: beyond every soft need (radius + margins), well below the 255 mm cap
 
 
@@ -197,8 +198,8 @@ class FeasibilityChecker:
                 )
             ]
         )
-        self._soft_s = np.linspace(0.0, arm.soft.length, n_soft + 1)[1:].astype(np.float64)
         soft_spacing = arm.soft.length / n_soft
+        self._soft_ds = float(soft_spacing)  # soft sample i at arc length (i + 1) soft_ds
         if rigid_only:  # a rigid link of the segment's length: strict, capsule margin
             soft_need = arm.soft.radius + soft_spacing / 2 + half_diag
         elif mode == "points":
@@ -232,13 +233,68 @@ class FeasibilityChecker:
         self._dirs = np.ascontiguousarray(arm.soft.chamber_dirs, dtype=np.float64)
         self._coeffs = np.asarray(arm.soft.curvature_coeffs, dtype=np.float64)
         self._dh = np.ascontiguousarray(dh, dtype=np.float64)
+        self._cos_alpha = np.cos(self._dh[:, 2])
+        self._sin_alpha = np.sin(self._dh[:, 2])
+        # soft samples in chunks of at most SOFT_GROUP_SPAN of arc, skipped when their middle is
+        # clear by more than any sample's need plus the slope bound over the half chunk (in
+        # "points" mode plus the distance to a sample's voxel centre, which it is read at)
+        per = max(1, int(SOFT_GROUP_SPAN / soft_spacing))
+        self._soft_group_start = np.r_[np.arange(0, n_soft, per), n_soft].astype(np.int64)
+        half_chunk = (np.diff(self._soft_group_start) - 1) / 2 * soft_spacing
+        need_mm = max(self._soft_need, self._pen_need)
+        if mode == "points":
+            need_mm += np.sqrt(3) * half_diag * 1000.0
+        self._soft_group_need = need_mm + np.sqrt(3) * half_chunk * 1000.0 + 1e-6
+        # a chunk is skipped only when its middle is this many cells inside the grid's faces
+        self._group_pad = int(np.ceil(max(GROUP_SPAN, SOFT_GROUP_SPAN) / 2 / v)) + 2
+        # the fields, padded by one cell of the outside value and raveled (see kernels._interp)
+        self._padded_shape = np.asarray(grid.shape, dtype=np.int64) + 2
+        self._padded_origin = np.asarray(grid.origin, dtype=np.float64) - v
+        self._clearance_flat = np.pad(self._clearance, 1, constant_values=self._outside).ravel()
+        self._soft_clearance_flat = (
+            self._clearance_flat
+            if self._soft_clearance is self._clearance
+            else np.pad(self._soft_clearance, 1, constant_values=self._outside).ravel()
+        )
+        self._model = (
+            self._dh,
+            self._cos_alpha,
+            self._sin_alpha,
+            float(arm.rigid.mount_length),
+            self._rigid_seg,
+            self._rigid_frac,
+            self._rigid_need,
+            self._group_start,
+            self._group_seg,
+            self._group_frac,
+            self._group_need,
+            self._soft_ds,
+            int(n_soft),
+            self._soft_group_start,
+            self._soft_group_need,
+            self._group_pad,
+            float(self._soft_need),
+            float(self._pen_need),
+            self._dirs,
+            float(arm.soft.pressure_max),
+            self._coeffs,
+            self._clearance_flat,
+            self._soft_clearance_flat,
+            self._padded_shape,
+            self._padded_origin,
+            float(v),
+            float(self._outside),
+        )
 
     @property
     def n_rigid_samples(self) -> int:
         return int(self._rigid_seg.shape[0])
 
-    def counts(self, u: Array) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
-        """(rigid hits (B,), soft hits (B,)) for configurations u (B, 9) rad/kPa."""
+    def _run(
+        self, u: Array, stop: int
+    ) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int32]]:
+        """(rigid hits, soft hits, soft samples inside blocked voxels) (B,) each for
+        configurations u (B, 9) rad/kPa; `stop` as in `kernels.check_batch`."""
         u = np.ascontiguousarray(np.atleast_2d(np.asarray(u, dtype=np.float64)))
         if u.ndim != 2 or u.shape[1] != N_ACTUATIONS:
             raise LimitError(f"configurations must have shape (B, {N_ACTUATIONS}), got {u.shape}")
@@ -247,57 +303,73 @@ class FeasibilityChecker:
         rigid = np.zeros(u.shape[0], dtype=np.int32)
         soft = np.zeros(u.shape[0], dtype=np.int32)
         pen = np.zeros(u.shape[0], dtype=np.int32)
-        check_batch(
-            u,
-            self._dh,
-            self.arm.rigid.mount_length,
-            self._rigid_seg,
-            self._rigid_frac,
-            self._rigid_need,
-            self._group_start,
-            self._group_seg,
-            self._group_frac,
-            self._group_need,
-            self._soft_s,
-            self._soft_need,
-            self._pen_need,
-            self._dirs,
-            self.arm.soft.pressure_max,
-            self._coeffs,
-            self._clearance,
-            self._soft_clearance,
-            self.grid.origin,
-            self.grid.voxel,
-            self._outside,
-            _MODES[self.mode],
-            rigid,
-            soft,
-            pen,
-        )
-        self._last_pen = pen
+        check_batch(u, self._model, _MODES[self.mode], stop, rigid, soft, pen)
+        return rigid, soft, pen
+
+    def counts(self, u: Array) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
+        """(rigid hits (B,), soft hits (B,)) for configurations u (B, 9) rad/kPa."""
+        rigid, soft, _ = self._run(u, -1)
         return rigid, soft
 
-    def check(self, u: Array) -> CheckResult:
-        """Feasibility of configurations u (B, 9)."""
-        rigid, soft = self.counts(u)
-        pen = self._last_pen
+    def _verdict(
+        self, rigid: NDArray[np.int32], soft: NDArray[np.int32], pen: NDArray[np.int32]
+    ) -> NDArray[np.bool_]:
         if self.mode == "tip":
-            ok = soft == 0
-        elif self.rigid_only:
-            ok = (rigid == 0) & (soft == 0)
-        elif self.mode == "tube":  # may touch (tau), never pass through
-            ok = (rigid == 0) & (soft <= self.tau) & (pen == 0)
-        else:
-            ok = (rigid == 0) & (soft <= self.tau)
-        return CheckResult(rigid_hits=rigid, soft_hits=soft, soft_inside=pen.copy(), feasible=ok)
+            return soft == 0
+        if self.rigid_only:
+            return (rigid == 0) & (soft == 0)
+        if self.mode == "tube":  # may touch (tau), never pass through
+            return (rigid == 0) & (soft <= self.tau) & (pen == 0)
+        return (rigid == 0) & (soft <= self.tau)
+
+    def check(self, u: Array) -> CheckResult:
+        """Feasibility of configurations u (B, 9), with the exact counts."""
+        rigid, soft, pen = self._run(u, -1)
+        return CheckResult(
+            rigid_hits=rigid,
+            soft_hits=soft,
+            soft_inside=pen,
+            feasible=self._verdict(rigid, soft, pen),
+        )
 
     def feasible(self, u: Array) -> NDArray[np.bool_]:
-        return self.check(u).feasible
+        """Whether each configuration u (B, 9) is feasible; the same verdict as `check`, faster:
+        counting stops once it is decided."""
+        stop = 0 if self.mode == "tip" or self.rigid_only else self.tau
+        return self._verdict(*self._run(u, stop))
 
-    def edge_feasible(self, u_a: Array, u_b: Array, resolution: float, metric: Array) -> bool:
-        """Whether the straight segment u_a -> u_b (9,) is feasible at every interpolated
-        configuration no farther apart than `resolution` in the weighted metric (9,) weights."""
-        d = float(np.linalg.norm((np.asarray(u_b) - np.asarray(u_a)) * metric))
-        n = max(2, int(np.ceil(d / resolution)) + 1)
-        t = np.linspace(0.0, 1.0, n)[:, None]
-        return bool(self.feasible(u_a + t * (u_b - u_a)).all())
+    def edges(
+        self, starts: Array, ends: Array, n_min: NDArray[np.int64]
+    ) -> tuple[NDArray[np.bool_], NDArray[np.int64]]:
+        """(feasible, configurations checked) (E,) for straight edges starts[e] -> ends[e]
+        (E, 9), with early exit at the first infeasible configuration. With a motion margin
+        (above 1 mm; not in "points" mode, whose voxel-membership count has no slope bound) the
+        whole edge is certified from the clearance (`kernels.check_edges`) and `n_min` is not
+        used; otherwise n_min[e] (>= 2) evenly spaced configurations are checked."""
+        starts = np.ascontiguousarray(np.atleast_2d(np.asarray(starts, dtype=np.float64)))
+        ends = np.ascontiguousarray(np.atleast_2d(np.asarray(ends, dtype=np.float64)))
+        if starts.shape != ends.shape or starts.ndim != 2 or starts.shape[1] != N_ACTUATIONS:
+            raise LimitError(
+                f"edge ends must both have shape (E, {N_ACTUATIONS}), got {starts.shape} and "
+                f"{ends.shape}"
+            )
+        if not (np.isfinite(starts).all() and np.isfinite(ends).all()):
+            raise LimitError("configurations must be finite numbers")
+        n_min = np.ascontiguousarray(np.broadcast_to(n_min, (len(starts),)), dtype=np.int64)
+        ok = np.zeros(len(starts), dtype=np.bool_)
+        checked = np.zeros(len(starts), dtype=np.int64)
+        stop = 0 if self.mode == "tip" or self.rigid_only else self.tau
+        margin_mm = 0.0 if self.mode == "points" else self.motion_margin * 1000.0
+        check_edges(
+            starts,
+            ends,
+            self._model,
+            _MODES[self.mode],
+            stop,
+            n_min,
+            self.displacement_per_unit,
+            margin_mm,
+            ok,
+            checked,
+        )
+        return ok, checked

@@ -16,16 +16,6 @@ MODE_TUBE, MODE_POINTS, MODE_TIP = 0, 1, 2
 
 
 @njit(cache=True, fastmath=False)
-def _lookup(field, origin, inv_voxel, x, y, z, outside):
-    i = math.floor((x - origin[0]) * inv_voxel)
-    j = math.floor((y - origin[1]) * inv_voxel)
-    k = math.floor((z - origin[2]) * inv_voxel)
-    if i < 0 or j < 0 or k < 0 or i >= field.shape[0] or j >= field.shape[1] or k >= field.shape[2]:
-        return outside
-    return field[i, j, k]
-
-
-@njit(cache=True, fastmath=False)
 def cc_params(p0, p1, p2, dirs, p_max, coeffs):
     """(kappa 1/m, cos phi, sin phi) of the CC model for chamber pressures p0..p2 (kPa):
     the segment bends away from the net pressurised side; kappa is the calibrated polynomial."""
@@ -51,165 +41,378 @@ def arc_point(kappa, s):
 
 
 @njit(cache=True, fastmath=False)
-def _cell(field, i, j, k, outside):
-    if i < 0 or j < 0 or k < 0 or i >= field.shape[0] or j >= field.shape[1] or k >= field.shape[2]:
-        return outside
-    return float(field[i, j, k])
+def _trilinear(flat, ny, nz, u, v, w, i, j, k):
+    """Trilinear blend of the 8 cells from (i, j, k) of a raveled field at cell coordinates
+    (u, v, w) (voxel-centre units); the caller has checked the cells exist."""
+    fu, fv, fw = u - i, v - j, w - k
+    a = (i * ny + j) * nz + k
+    sj, si = nz, ny * nz
+    c00 = flat[a] + fu * (float(flat[a + si]) - flat[a])
+    c10 = flat[a + sj] + fu * (float(flat[a + si + sj]) - flat[a + sj])
+    c01 = flat[a + 1] + fu * (float(flat[a + si + 1]) - flat[a + 1])
+    c11 = flat[a + sj + 1] + fu * (float(flat[a + si + sj + 1]) - flat[a + sj + 1])
+    c0 = c00 + fv * (c10 - c00)
+    c1 = c01 + fv * (c11 - c01)
+    return c0 + fw * (c1 - c0)
 
 
 @njit(cache=True, fastmath=False)
-def _interp(field, origin, inv_voxel, x, y, z, outside):
-    """Trilinear interpolation of the voxel-centre field at (x, y, z): continuous, and at most
-    sqrt(3) times as steep as the field, so a margin covers the motion between samples."""
+def _interp(flat, shape, origin, inv_voxel, x, y, z, outside):
+    """Trilinear interpolation at (x, y, z) of a voxel-centre field padded by one cell of
+    `outside` on every face (`flat` its C-order ravel, `shape` its padded shape, `origin` the
+    padded lower corner): continuous, and at most sqrt(3) times as steep as the field, so a
+    margin covers the motion between samples. A point whose 8 cells are not all inside the
+    padded block has every cell outside the grid, hence `outside`: one bound test per axis."""
     u = (x - origin[0]) * inv_voxel - 0.5
     v = (y - origin[1]) * inv_voxel - 0.5
     w = (z - origin[2]) * inv_voxel - 0.5
     i, j, k = math.floor(u), math.floor(v), math.floor(w)
-    fu, fv, fw = u - i, v - j, w - k
-    c00 = _cell(field, i, j, k, outside) * (1 - fu) + _cell(field, i + 1, j, k, outside) * fu
-    c10 = (
-        _cell(field, i, j + 1, k, outside) * (1 - fu) + _cell(field, i + 1, j + 1, k, outside) * fu
-    )
-    c01 = (
-        _cell(field, i, j, k + 1, outside) * (1 - fu) + _cell(field, i + 1, j, k + 1, outside) * fu
-    )
-    c11 = (
-        _cell(field, i, j + 1, k + 1, outside) * (1 - fu)
-        + _cell(field, i + 1, j + 1, k + 1, outside) * fu
-    )
-    return (c00 * (1 - fv) + c10 * fv) * (1 - fw) + (c01 * (1 - fv) + c11 * fv) * fw
+    if i < 0 or j < 0 or k < 0 or i + 1 >= shape[0] or j + 1 >= shape[1] or k + 1 >= shape[2]:
+        return outside
+    return _trilinear(flat, shape[1], shape[2], u, v, w, i, j, k)
 
 
 @njit(cache=True, fastmath=False)
-def check_batch(
-    u,
-    dh,
-    mount,
-    rigid_seg,
-    rigid_frac,
-    rigid_need,
-    group_start,
-    group_seg,
-    group_frac,
-    group_need,
-    soft_s,
-    soft_need,
-    pen_need,
-    dirs,
-    p_max,
-    coeffs,
-    clearance,
-    soft_clearance,
-    origin,
-    voxel,
-    outside_clearance,
-    mode,
-    rigid_hits,
-    soft_hits,
-    soft_pen,
-):
-    """Count, per configuration u[b] (9,), rigid samples whose clearance is below their need
-    (capsule radius + sample half-spacing + half a voxel diagonal) into rigid_hits[b], and soft
-    samples whose clearance in `soft_clearance` (the grid with the goal carved out, or the same
-    field) is below soft_need into soft_hits[b]. `rigid_seg` (R,) indexes the
-    backbone polyline segment (1..7) of each rigid sample and `rigid_frac` (R,) its position
-    along it; `soft_s` (S,) are arc lengths (m) along the CC arc. In MODE_TIP only the tip is
-    checked (its hit goes to soft_hits, rigid_hits is 0); in MODE_POINTS soft_need is tiny (the
-    paper's points-in-occupied-voxels count). soft_pen[b] counts soft backbone samples inside
-    blocked voxels (penetration), in every mode. Clearances are whole millimetres (uint8)."""
+def _interp_inner(flat, shape, origin, inv_voxel, x, y, z, pad):
+    """`_interp` at a point at least `pad` cells inside the grid's faces, else -1: a chunk's
+    middle there, and every sample within pad - 2 voxels of it, read only the grid's own cells,
+    where the field's slope bound holds (across a face it need not)."""
+    u = (x - origin[0]) * inv_voxel - 0.5
+    v = (y - origin[1]) * inv_voxel - 0.5
+    w = (z - origin[2]) * inv_voxel - 0.5
+    i, j, k = math.floor(u), math.floor(v), math.floor(w)
+    if (
+        i < pad
+        or j < pad
+        or k < pad
+        or i + 1 + pad >= shape[0]
+        or j + 1 + pad >= shape[1]
+        or k + 1 + pad >= shape[2]
+    ):
+        return -1.0
+    return _trilinear(flat, shape[1], shape[2], u, v, w, i, j, k)
+
+
+@njit(cache=True, fastmath=False)
+def _lookup(flat, shape, origin, inv_voxel, x, y, z, outside):
+    """The padded field's value in the voxel holding (x, y, z), `outside` beyond the grid."""
+    i = math.floor((x - origin[0]) * inv_voxel)
+    j = math.floor((y - origin[1]) * inv_voxel)
+    k = math.floor((z - origin[2]) * inv_voxel)
+    if i < 1 or j < 1 or k < 1 or i >= shape[0] - 1 or j >= shape[1] - 1 or k >= shape[2] - 1:
+        return outside
+    return float(flat[(i * shape[1] + j) * shape[2] + k])
+
+
+@njit(cache=True, fastmath=False, _nrt=False)
+def _check_config(ub, pts, model, mode, stop, want_slack):
+    """(rigid hits, soft hits, soft samples inside blocked voxels, slack mm) of one
+    configuration ub (9,); `pts` (9, 3) is scratch, `model` the tuple `check_batch` documents.
+
+    The slack (computed when `want_slack`, meaningful when the configuration is feasible) is a
+    lower bound, in field millimetres, of how far every constraint is from being violated: the
+    least clearance above need over the rigid samples, over the soft samples not in contact
+    (against the contact need) and over all soft samples (against the penetration need); in
+    MODE_TIP the tip's alone. A chunk skipped whole contributes its middle's clearance minus
+    the chunk's need. A feasible configuration has slack >= 0."""
+    (
+        dh,
+        cos_alpha,
+        sin_alpha,
+        mount,
+        rigid_seg,
+        rigid_frac,
+        rigid_need,
+        group_start,
+        group_seg,
+        group_frac,
+        group_need,
+        soft_ds,
+        n_soft,
+        soft_group_start,
+        soft_group_need,
+        group_pad,
+        soft_need,
+        pen_need,
+        dirs,
+        p_max,
+        coeffs,
+        clearance,
+        soft_clearance,
+        shape,
+        origin,
+        voxel,
+        outside,
+    ) = model
     inv_voxel = 1.0 / voxel
-    n_soft = soft_s.shape[0]
-    pts = np.empty((9, 3))  # polyline: base, 6 DH origins, soft base (+1 spare)
-    for b in range(u.shape[0]):
-        # rigid FK: R, p of each DH frame
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
-        px, py, pz = 0.0, 0.0, 0.0
-        pts[0, 0], pts[0, 1], pts[0, 2] = 0.0, 0.0, 0.0
-        for j in range(6):
-            ct, st = math.cos(u[b, j]), math.sin(u[b, j])
-            d, a, al = dh[j, 0], dh[j, 1], dh[j, 2]
-            ca, sa = math.cos(al), math.sin(al)
-            # local DH transform columns
-            m00, m01, m02, m03 = ct, -st * ca, st * sa, a * ct
-            m10, m11, m12, m13 = st, ct * ca, -ct * sa, a * st
-            m20, m21, m22, m23 = 0.0, sa, ca, d
-            n00 = r00 * m00 + r01 * m10 + r02 * m20
-            n01 = r00 * m01 + r01 * m11 + r02 * m21
-            n02 = r00 * m02 + r01 * m12 + r02 * m22
-            n10 = r10 * m00 + r11 * m10 + r12 * m20
-            n11 = r10 * m01 + r11 * m11 + r12 * m21
-            n12 = r10 * m02 + r11 * m12 + r12 * m22
-            n20 = r20 * m00 + r21 * m10 + r22 * m20
-            n21 = r20 * m01 + r21 * m11 + r22 * m21
-            n22 = r20 * m02 + r21 * m12 + r22 * m22
-            qx = r00 * m03 + r01 * m13 + r02 * m23 + px
-            qy = r10 * m03 + r11 * m13 + r12 * m23 + py
-            qz = r20 * m03 + r21 * m13 + r22 * m23 + pz
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-                n00,
-                n01,
-                n02,
-                n10,
-                n11,
-                n12,
-                n20,
-                n21,
-                n22,
-            )
-            px, py, pz = qx, qy, qz
-            pts[j + 1, 0], pts[j + 1, 1], pts[j + 1, 2] = px, py, pz
-        # soft base: mount metres along the flange z axis
-        bx, by, bz = px + r02 * mount, py + r12 * mount, pz + r22 * mount
-        pts[7, 0], pts[7, 1], pts[7, 2] = bx, by, bz
-        # CC parameters from pressures
-        kappa, cphi, sphi = cc_params(u[b, 6], u[b, 7], u[b, 8], dirs, p_max, coeffs)
-        hits = 0
-        if mode != MODE_TIP:
-            for g in range(group_seg.shape[0]):
-                # a chunk of a link whose middle is far enough from everything cannot have a
-                # sample below its need (the field's slope is at most sqrt(3)): skip its samples
-                s = group_seg[g]
-                f = group_frac[g]
+    slack = 1e9
+    # rigid FK: R, p of each DH frame
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    px, py, pz = 0.0, 0.0, 0.0
+    pts[0, 0], pts[0, 1], pts[0, 2] = 0.0, 0.0, 0.0
+    for j in range(6):
+        ct, st = math.cos(ub[j]), math.sin(ub[j])
+        d, a = dh[j, 0], dh[j, 1]
+        ca, sa = cos_alpha[j], sin_alpha[j]
+        # local DH transform columns (its bottom row is 0, sa, ca, d)
+        m00, m01, m02, m03 = ct, -st * ca, st * sa, a * ct
+        m10, m11, m12, m13 = st, ct * ca, -ct * sa, a * st
+        n00 = r00 * m00 + r01 * m10
+        n01 = r00 * m01 + r01 * m11 + r02 * sa
+        n02 = r00 * m02 + r01 * m12 + r02 * ca
+        n10 = r10 * m00 + r11 * m10
+        n11 = r10 * m01 + r11 * m11 + r12 * sa
+        n12 = r10 * m02 + r11 * m12 + r12 * ca
+        n20 = r20 * m00 + r21 * m10
+        n21 = r20 * m01 + r21 * m11 + r22 * sa
+        n22 = r20 * m02 + r21 * m12 + r22 * ca
+        px = r00 * m03 + r01 * m13 + r02 * d + px
+        py = r10 * m03 + r11 * m13 + r12 * d + py
+        pz = r20 * m03 + r21 * m13 + r22 * d + pz
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = n00, n01, n02, n10, n11, n12, n20, n21, n22
+        pts[j + 1, 0], pts[j + 1, 1], pts[j + 1, 2] = px, py, pz
+    # soft base: mount metres along the flange z axis
+    bx, by, bz = px + r02 * mount, py + r12 * mount, pz + r22 * mount
+    pts[7, 0], pts[7, 1], pts[7, 2] = bx, by, bz
+    rigid = 0
+    if mode != MODE_TIP:
+        for g in range(group_seg.shape[0]):
+            # a chunk of a link whose middle is far enough from everything cannot have a sample
+            # below its need (the field's slope is at most sqrt(3)): skip its samples
+            s = group_seg[g]
+            f = group_frac[g]
+            x = pts[s, 0] + f * (pts[s + 1, 0] - pts[s, 0])
+            y = pts[s, 1] + f * (pts[s + 1, 1] - pts[s, 1])
+            z = pts[s, 2] + f * (pts[s + 1, 2] - pts[s, 2])
+            c = _interp_inner(clearance, shape, origin, inv_voxel, x, y, z, group_pad)
+            if c >= group_need[g]:
+                slack = min(slack, c - group_need[g])
+                continue
+            for i in range(group_start[g], group_start[g + 1]):
+                s = rigid_seg[i]
+                f = rigid_frac[i]
                 x = pts[s, 0] + f * (pts[s + 1, 0] - pts[s, 0])
                 y = pts[s, 1] + f * (pts[s + 1, 1] - pts[s, 1])
                 z = pts[s, 2] + f * (pts[s + 1, 2] - pts[s, 2])
-                if (
-                    _interp(clearance, origin, inv_voxel, x, y, z, outside_clearance)
-                    >= group_need[g]
-                ):
-                    continue
-                for i in range(group_start[g], group_start[g + 1]):
-                    s = rigid_seg[i]
-                    f = rigid_frac[i]
-                    x = pts[s, 0] + f * (pts[s + 1, 0] - pts[s, 0])
-                    y = pts[s, 1] + f * (pts[s + 1, 1] - pts[s, 1])
-                    z = pts[s, 2] + f * (pts[s + 1, 2] - pts[s, 2])
-                    if (
-                        _interp(clearance, origin, inv_voxel, x, y, z, outside_clearance)
-                        < rigid_need[i]
-                    ):
-                        hits += 1
-        rigid_hits[b] = hits
-        hits = 0
-        pen = 0
-        first = n_soft - 1 if mode == MODE_TIP else 0
-        for i in range(first, n_soft):
-            radial, axial = arc_point(kappa, soft_s[i])
-            lx, ly, lz = cphi * radial, sphi * radial, axial
-            x = bx + r00 * lx + r01 * ly + r02 * lz
-            y = by + r10 * lx + r11 * ly + r12 * lz
-            z = bz + r20 * lx + r21 * ly + r22 * lz
+                c = _interp(clearance, shape, origin, inv_voxel, x, y, z, outside) - rigid_need[i]
+                slack = min(slack, c)
+                if c < 0.0:
+                    rigid += 1
+                    if stop >= 0:
+                        break
+            if stop >= 0 and rigid > 0:
+                break
+        if stop >= 0 and rigid > 0:
+            return rigid, 0, 0, slack
+    # CC shape from the pressures: bending plane (cphi, sphi), curvature kappa (1/m). The
+    # sample at arc length s has half-angle h = kappa s / 2, radial offset 2 sin^2 h / kappa
+    # and axial 2 sin h cos h / kappa; h grows by kappa soft_ds / 2 from sample to sample
+    kappa, cphi, sphi = cc_params(ub[6], ub[7], ub[8], dirs, p_max, coeffs)
+    straight = abs(kappa) < 1e-9
+    dh_half = 0.5 * kappa * soft_ds
+    cd, sd = math.cos(dh_half), math.sin(dh_half)
+    hits = 0
+    pen = 0
+    for g in range(soft_group_start.shape[0] - 1):
+        first, last = soft_group_start[g], soft_group_start[g + 1]
+        if mode == MODE_TIP:
+            if last < n_soft:
+                continue
+            first = n_soft - 1
+        elif last - first > 1:  # the chunk's middle: clear enough, and none of it touches
+            radial, axial = arc_point(kappa, 0.5 * (first + last + 1) * soft_ds)
+            lx, ly = cphi * radial, sphi * radial
+            x = bx + r00 * lx + r01 * ly + r02 * axial
+            y = by + r10 * lx + r11 * ly + r12 * axial
+            z = bz + r20 * lx + r21 * ly + r22 * axial
+            c = _interp_inner(soft_clearance, shape, origin, inv_voxel, x, y, z, group_pad)
+            if c >= soft_group_need[g]:
+                slack = min(slack, c - soft_group_need[g])
+                continue
+        h = 0.5 * kappa * (first + 1) * soft_ds
+        ch, sh = math.cos(h), math.sin(h)
+        for i in range(first, last):
+            if straight:
+                radial, axial = 0.5 * kappa * ((i + 1) * soft_ds) ** 2, (i + 1) * soft_ds
+            else:
+                radial, axial = 2.0 * sh * sh / kappa, 2.0 * sh * ch / kappa
+            ch, sh = ch * cd - sh * sd, sh * cd + ch * sd
+            lx, ly = cphi * radial, sphi * radial
+            x = bx + r00 * lx + r01 * ly + r02 * axial
+            y = by + r10 * lx + r11 * ly + r12 * axial
+            z = bz + r20 * lx + r21 * ly + r22 * axial
             if mode == MODE_POINTS:  # the paper's count: membership of the point's voxel
-                if (
-                    _lookup(soft_clearance, origin, inv_voxel, x, y, z, outside_clearance)
-                    < soft_need
-                ):
+                if _lookup(soft_clearance, shape, origin, inv_voxel, x, y, z, outside) < soft_need:
                     hits += 1
                 continue
-            c = _interp(soft_clearance, origin, inv_voxel, x, y, z, outside_clearance)
+            c = _interp(soft_clearance, shape, origin, inv_voxel, x, y, z, outside)
             if c < soft_need:
                 hits += 1
+            elif want_slack:
+                slack = min(slack, c - soft_need)
             if c < pen_need:  # the backbone itself at (or, with margin, near) a blocked voxel
                 pen += 1
-        soft_hits[b] = hits
-        soft_pen[b] = pen
+            if want_slack and mode != MODE_TIP:
+                slack = min(slack, c - pen_need)
+        if stop >= 0 and (hits > stop or (pen > 0 and mode == MODE_TUBE)):
+            break
+    return rigid, hits, pen, slack
+
+
+@njit(cache=True, fastmath=False)
+def check_batch(u, model, mode, stop, rigid_hits, soft_hits, soft_pen):
+    """Count, per configuration u[b] (9,), rigid samples whose clearance is below their need
+    (capsule radius + sample half-spacing + half a voxel diagonal) into rigid_hits[b], and soft
+    samples whose clearance in the soft field (the grid with the goal carved out, or the same
+    field) is below soft_need into soft_hits[b].
+
+    `model` is the tuple (dh (6, 3) d/a/alpha, cos alpha (6,), sin alpha (6,), mount m,
+    rigid_seg (R,), rigid_frac (R,), rigid_need (R,) mm, group_start (G+1,), group_seg (G,),
+    group_frac (G,), group_need (G,) mm, soft_ds m, n_soft, soft_group_start, soft_group_need
+    mm, group_pad cells, soft_need mm, pen_need mm, chamber dirs (3, 2), p_max kPa, curvature
+    coeffs, rigid field, soft field, padded shape (3,), padded origin (3,) m, voxel m, outside
+    mm). `rigid_seg` indexes the backbone polyline segment (1..7) of each rigid sample and
+    `rigid_frac` its position along it; soft sample i (0..n_soft-1) lies at arc length
+    (i + 1) soft_ds along the CC arc. Both are checked in chunks skipped whole when the chunk's
+    middle has at least the chunk's need (a middle nearer than group_pad cells to a face never
+    is). In MODE_TIP only the tip is checked (its hit goes to soft_hits, rigid_hits is 0); in
+    MODE_POINTS soft_need is tiny (the paper's points-in-occupied-voxels count). soft_pen[b]
+    counts soft backbone samples inside blocked voxels (penetration), except in MODE_POINTS.
+    Fields are whole millimetres (uint8), raveled and padded (see `_interp`).
+
+    stop < 0 counts exactly. stop >= 0 only decides feasibility (the rigid links strict, at most
+    `stop` soft contacts, in MODE_TUBE no penetration): counting ends at the first rigid hit
+    (the soft counts are then left 0) or once the soft counts decide, so counts are lower bounds
+    but rigid_hits == 0, soft_hits <= stop and soft_pen == 0 hold exactly when they hold for the
+    exact counts."""
+    pts = np.empty((9, 3))  # polyline: base, 6 DH origins, soft base (+1 spare)
+    for b in range(u.shape[0]):
+        r, h, p, _ = _check_config(
+            u[b],
+            pts,
+            model,
+            mode,
+            stop,
+            False,
+        )
+        rigid_hits[b], soft_hits[b], soft_pen[b] = r, h, p
+
+
+@njit(cache=True, fastmath=False)
+def _passes(r, h, p, mode, stop):
+    if mode == MODE_TIP:
+        return h == 0
+    return r == 0 and h <= stop and (p == 0 or mode != MODE_TUBE)
+
+
+@njit(cache=True, fastmath=False)
+def check_edges(starts, ends, model, mode, stop, n_min, per_unit, margin_mm, ok, checked):
+    """Feasibility of straight edges starts[e] -> ends[e] (E, 9), `stop` as in `check_batch`
+    (>= 0: the soft contacts allowed). ok[e] is set, checked[e] counts the configurations looked
+    at.
+
+    margin_mm > 1 (the needs include a motion margin of that many mm) certifies the whole edge
+    by conservative advancement: a feasible configuration with slack S (mm, `_check_config`)
+    stays feasible under the needs without the margin for any motion that moves no backbone
+    point farther than D = (S + margin_mm - 1) / (sqrt(3) 1000) m (the field is at most sqrt(3)
+    times as steep as distance; 1 mm for its rounding down). Along the edge no point moves
+    farther than B = sum_j |du_j| per_unit[j] m per unit of edge parameter, so two checked
+    configurations t_a < t_b cover the edge between them when (t_b - t_a) B <= D_a + D_b. The
+    ends are checked, then the edge is walked from both ends alternately, each new
+    configuration (D + D_min) / B beyond the last on its side (D_min, that of slack 0, is what
+    any feasible configuration has), until the two sides cover each other. Without a margin,
+    n_min[e] evenly spaced configurations are checked, ends first, then by bisection. Either
+    way the first infeasible configuration ends the edge."""
+    pts = np.empty((9, 3))
+    ub = np.empty(9)
+    root3k = math.sqrt(3.0) * 1000.0
+    d_min = (margin_mm - 1.0) / root3k
+    for e in range(starts.shape[0]):
+        a, b = starts[e], ends[e]
+        n = 0
+        if margin_mm > 1.0:
+            bound = 0.0
+            for j in range(9):
+                bound += abs(b[j] - a[j]) * per_unit[j]
+            t_lo, t_hi = 0.0, 1.0
+            r, h, p, s_lo = _check_config(
+                a,
+                pts,
+                model,
+                mode,
+                stop,
+                True,
+            )
+            n += 1
+            good = _passes(r, h, p, mode, stop)
+            d_lo = (s_lo + margin_mm - 1.0) / root3k
+            d_hi = 0.0
+            if good and bound > 0.0:
+                r, h, p, s_hi = _check_config(
+                    b,
+                    pts,
+                    model,
+                    mode,
+                    stop,
+                    True,
+                )
+                n += 1
+                good = _passes(r, h, p, mode, stop)
+                d_hi = (s_hi + margin_mm - 1.0) / root3k
+            low_side = True
+            while good and (t_hi - t_lo) * bound > d_lo + d_hi:
+                t = t_lo + (d_lo + d_min) / bound if low_side else t_hi - (d_hi + d_min) / bound
+                for j in range(9):
+                    ub[j] = a[j] + t * (b[j] - a[j])
+                r, h, p, sl = _check_config(
+                    ub,
+                    pts,
+                    model,
+                    mode,
+                    stop,
+                    True,
+                )
+                n += 1
+                good = _passes(r, h, p, mode, stop)
+                d = (sl + margin_mm - 1.0) / root3k
+                if low_side:
+                    t_lo, d_lo = t, d
+                else:
+                    t_hi, d_hi = t, d
+                low_side = not low_side
+        else:
+            m = max(2, n_min[e])
+            good = True
+            stride = 1
+            while stride * 2 < m:
+                stride *= 2
+            k, level = 0, -1  # the two ends, then odd multiples of each stride, halving
+            while good:
+                if level < 0:
+                    t = 0.0 if k == 0 else 1.0
+                    k += 1
+                    if k == 2:
+                        level, k = stride, stride
+                else:
+                    if k >= m - 1:
+                        level //= 2
+                        if level < 1:
+                            break
+                        k = level
+                        continue
+                    t = k / (m - 1)
+                    k += 2 * level
+                for j in range(9):
+                    ub[j] = a[j] + t * (b[j] - a[j])
+                r, h, p, _ = _check_config(
+                    ub,
+                    pts,
+                    model,
+                    mode,
+                    stop,
+                    False,
+                )
+                n += 1
+                good = _passes(r, h, p, mode, stop)
+        ok[e] = good
+        checked[e] = n

@@ -138,3 +138,19 @@ def test_unknown_space_counts_for_the_soft_segment_only_when_asked():
     assert lenient.feasible(u[None])[0]
     rigid_only = FeasibilityChecker(grid, DEFAULT_ARM, rigid_only=True, soft_unknown="free")
     assert not rigid_only.feasible(u[None])[0]  # a rigid arm keeps to known space
+
+
+@pytest.mark.parametrize(
+    "options",
+    [{}, {"mode": "points"}, {"mode": "tip"}, {"rigid_only": True}, {"tau": 0}, {"tau": 12}],
+    ids=str,
+)
+def test_feasible_stops_early_with_the_same_verdict(scene_grids, options):
+    """`feasible` ends counting once the verdict is decided; it must agree with `check`'s
+    exact counts on every configuration."""
+    _, grid = scene_grids["clutter"]
+    checker = FeasibilityChecker(grid, DEFAULT_ARM, motion_margin=0.004, **options)
+    u = _random_configs(4000, 11)
+    exact = checker.check(u)
+    np.testing.assert_array_equal(checker.feasible(u), exact.feasible)
+    assert 0.05 < exact.feasible.mean() < 0.95
