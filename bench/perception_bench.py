@@ -148,7 +148,15 @@ def run_bench(quick: bool, seeds: int) -> str:
     ]
     misses: list[str] = []
     for scene in SCENES:
-        cases = [localisation_case(scene, s, s) for s in range(n_seeds)]
+        cases = []
+        for s in range(n_seeds):
+            c = localisation_case(scene, s, s)
+            cases.append(c)
+            err = "not found" if c["error_cm"] is None else f"{c['error_cm']:.2f} cm"
+            print(
+                f"# {scene} seed {s} {c['goal']}: {err}, {c['views']} views, {c['time_s']:.1f} s",
+                flush=True,
+            )
         errs = [c["error_cm"] for c in cases if c["error_cm"] is not None]
         misses += [f"{scene} seed {i}: {c['goal']}" for i, c in enumerate(cases) if not c["found"]]
         lines.append(

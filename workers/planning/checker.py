@@ -285,16 +285,28 @@ class FeasibilityChecker:
             float(v),
             float(self._outside),
         )
+        # the same checks with the needs the margin protects (what certified edges guarantee
+        # between their checked configurations): every need less the margin, soft membership
+        # in "points" mode unchanged
+        m_mm = self.motion_margin * 1000.0
+        plain = list(self._model)
+        plain[6] = self._rigid_need - m_mm
+        plain[10] = self._group_need - m_mm
+        plain[14] = self._soft_group_need - m_mm
+        plain[16] = self._soft_need if mode == "points" else self._soft_need - m_mm
+        plain[17] = self._pen_need - m_mm
+        self._plain_model = tuple(plain)
 
     @property
     def n_rigid_samples(self) -> int:
         return int(self._rigid_seg.shape[0])
 
     def _run(
-        self, u: Array, stop: int
+        self, u: Array, stop: int, margin: bool = True
     ) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int32]]:
         """(rigid hits, soft hits, soft samples inside blocked voxels) (B,) each for
-        configurations u (B, 9) rad/kPa; `stop` as in `kernels.check_batch`."""
+        configurations u (B, 9) rad/kPa; `stop` as in `kernels.check_batch`; without `margin`,
+        against the needs less the motion margin."""
         u = np.ascontiguousarray(np.atleast_2d(np.asarray(u, dtype=np.float64)))
         if u.ndim != 2 or u.shape[1] != N_ACTUATIONS:
             raise LimitError(f"configurations must have shape (B, {N_ACTUATIONS}), got {u.shape}")
@@ -303,7 +315,8 @@ class FeasibilityChecker:
         rigid = np.zeros(u.shape[0], dtype=np.int32)
         soft = np.zeros(u.shape[0], dtype=np.int32)
         pen = np.zeros(u.shape[0], dtype=np.int32)
-        check_batch(u, self._model, _MODES[self.mode], stop, rigid, soft, pen)
+        model = self._model if margin else self._plain_model
+        check_batch(u, model, _MODES[self.mode], stop, rigid, soft, pen)
         return rigid, soft, pen
 
     def counts(self, u: Array) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
@@ -322,9 +335,10 @@ class FeasibilityChecker:
             return (rigid == 0) & (soft <= self.tau) & (pen == 0)
         return (rigid == 0) & (soft <= self.tau)
 
-    def check(self, u: Array) -> CheckResult:
-        """Feasibility of configurations u (B, 9), with the exact counts."""
-        rigid, soft, pen = self._run(u, -1)
+    def check(self, u: Array, margin: bool = True) -> CheckResult:
+        """Feasibility of configurations u (B, 9), with the exact counts; `margin` False checks
+        the needs without the motion margin (what a certified edge guarantees all along it)."""
+        rigid, soft, pen = self._run(u, -1, margin)
         return CheckResult(
             rigid_hits=rigid,
             soft_hits=soft,
@@ -332,11 +346,11 @@ class FeasibilityChecker:
             feasible=self._verdict(rigid, soft, pen),
         )
 
-    def feasible(self, u: Array) -> NDArray[np.bool_]:
+    def feasible(self, u: Array, margin: bool = True) -> NDArray[np.bool_]:
         """Whether each configuration u (B, 9) is feasible; the same verdict as `check`, faster:
         counting stops once it is decided."""
         stop = 0 if self.mode == "tip" or self.rigid_only else self.tau
-        return self._verdict(*self._run(u, stop))
+        return self._verdict(*self._run(u, stop, margin))
 
     def edges(
         self, starts: Array, ends: Array, n_min: NDArray[np.int64]

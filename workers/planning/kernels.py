@@ -104,6 +104,8 @@ def _lookup(flat, shape, origin, inv_voxel, x, y, z, outside):
     return float(flat[(i * shape[1] + j) * shape[2] + k])
 
 
+# Without numba's reference counting: this function allocates nothing, and counting the
+# references of its array arguments at every call costs more than the whole tip-only check.
 @njit(cache=True, fastmath=False, _nrt=False)
 def _check_config(ub, pts, model, mode, stop, want_slack):
     """(rigid hits, soft hits, soft samples inside blocked voxels, slack mm) of one

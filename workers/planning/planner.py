@@ -167,7 +167,9 @@ def plan_path(
     short = shortcut(result.path, checker, w, s.edge_resolution, s.shortcut_rounds, rng)
     t_short = time.perf_counter()
     waypoints = densify(short, w, WAYPOINT_STEP)
-    check = checker.check(waypoints)
+    # between an edge's checked configurations the certificate guarantees the needs without
+    # the margin: those are what the waypoints are checked (and their contacts counted) against
+    check = checker.check(waypoints, margin=False)
     if not check.feasible.all():  # cannot happen for checked edges; never hand out a bad path
         raise PlanningError("internal", "a densified waypoint failed the feasibility check")
     return Plan(

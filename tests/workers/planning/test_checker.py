@@ -154,3 +154,19 @@ def test_feasible_stops_early_with_the_same_verdict(scene_grids, options):
     exact = checker.check(u)
     np.testing.assert_array_equal(checker.feasible(u), exact.feasible)
     assert 0.05 < exact.feasible.mean() < 0.95
+
+
+@pytest.mark.parametrize(
+    "options", [{}, {"mode": "points"}, {"mode": "tip"}, {"rigid_only": True}], ids=str
+)
+def test_checking_without_the_margin_is_a_checker_built_without_it(scene_grids, options):
+    _, grid = scene_grids["holes"]
+    with_margin = FeasibilityChecker(grid, DEFAULT_ARM, motion_margin=0.004, **options)
+    without = FeasibilityChecker(grid, DEFAULT_ARM, motion_margin=0.0, **options)
+    u = _random_configs(3000, 12)
+    a, b = with_margin.check(u, margin=False), without.check(u)
+    np.testing.assert_array_equal(a.rigid_hits, b.rigid_hits)
+    np.testing.assert_array_equal(a.soft_hits, b.soft_hits)
+    np.testing.assert_array_equal(a.soft_inside, b.soft_inside)
+    np.testing.assert_array_equal(with_margin.feasible(u, margin=False), b.feasible)
+    assert with_margin.feasible(u).sum() < b.feasible.sum()  # the margin is stricter
