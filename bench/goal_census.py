@@ -202,8 +202,6 @@ def unknown_blame(
     """IK over every candidate (as `census`), then for the solutions that are infeasible only
     because unknown voxels count as occupied for the rigid links: which rigid samples those
     voxels block and where the voxels are (what a next-best view would have to clear)."""
-    from hyreach.backbone import rigid_polyline
-
     arm = DEFAULT_ARM
     s = settings or PlannerSettings()
     balls = target_balls(candidates, s.carve_margin)
@@ -222,9 +220,7 @@ def unknown_blame(
     target = np.asarray(candidates[0].target or candidates[0].position, dtype=float)
     if not len(u):
         return UnknownBlame(0, {}, np.zeros((0, 3)), np.zeros(0, dtype=int), target)
-    poly = rigid_polyline(u, arm)  # (B, 8, 3)
-    seg, frac, need = checker._rigid_seg, checker._rigid_frac, checker._rigid_need / 1000.0
-    pts = poly[:, seg] + frac[None, :, None] * (poly[:, seg + 1] - poly[:, seg])  # (B, R, 3)
+    pts, need, seg = checker.rigid_samples(u)  # (B, R, 3), (R,), (R,)
     # a sample is blocked by unknown space alone when its clearance counting unknown as
     # occupied is below its need but counting it free is not (nearest-voxel lookups)
     shape = np.asarray(grid.shape)

@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from hyreach.backbone import rigid_polyline
 from hyreach.se3 import Array
 from workers.planning.checker import FeasibilityChecker
 
@@ -19,14 +18,12 @@ def unknown_blocked_samples(checker: FeasibilityChecker, configs: Array) -> list
     rigid sample clear of occupied voxels, some within their need of an unknown one; the soft
     segment is not looked at), the world positions (k, 3) m of the rigid samples that unknown
     voxels block."""
-    grid, arm = checker.grid, checker.arm
+    grid = checker.grid
     u = np.atleast_2d(np.asarray(configs, dtype=float))
     if not len(u):
         return []
-    poly = rigid_polyline(u, arm)
-    seg, frac = checker._rigid_seg, checker._rigid_frac
-    pts = poly[:, seg] + frac[None, :, None] * (poly[:, seg + 1] - poly[:, seg])  # (B, R, 3)
-    need = checker._rigid_need[None] / 1000.0
+    pts, need, _ = checker.rigid_samples(u)  # (B, R, 3), (R,)
+    need = need[None]
     shape = np.asarray(grid.shape)
     idx, inside = grid.index(pts.reshape(-1, 3))
     idx = np.clip(idx, 0, shape - 1)

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from hyreach.arm_description import N_ACTUATIONS, ArmDescription
+from hyreach.backbone import rigid_polyline
 from hyreach.errors import LimitError
 from hyreach.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, UnknownPolicy
 from hyreach.se3 import Array
@@ -300,6 +301,16 @@ class FeasibilityChecker:
     @property
     def n_rigid_samples(self) -> int:
         return int(self._rigid_seg.shape[0])
+
+    def rigid_samples(self, u: Array) -> tuple[Array, Array, NDArray[np.int64]]:
+        """The rigid links' check spheres for configurations u (B, 9): centres (B, R, 3) m in
+        the world frame, the clearance each needs (R,) m (capsule radius, half spacing, half a
+        voxel diagonal and the motion margin), and the backbone polyline segment (R,) each lies
+        on (1..5 the DH links, 6 the mount)."""
+        poly = rigid_polyline(np.atleast_2d(np.asarray(u, dtype=float)), self.arm)  # (B, 8, 3)
+        seg, frac = self._rigid_seg, self._rigid_frac
+        pts = poly[:, seg] + frac[None, :, None] * (poly[:, seg + 1] - poly[:, seg])
+        return pts, self._rigid_need / 1000.0, seg.copy()
 
     def _run(
         self, u: Array, stop: int, margin: bool = True
