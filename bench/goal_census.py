@@ -15,10 +15,10 @@ import numpy as np
 
 from hyreach import DEFAULT_ARM
 from hyreach.goals import GoalCandidate
+from hyreach.ik import solve_ik
 from hyreach.occupancy import FREE, UNKNOWN, OccupancyGrid
 from hyreach.se3 import Array
 from workers.control.sweep import SweepSpec
-from workers.planning.ik import solve_ik
 from workers.planning.planner import make_checker, planning_bounds, target_balls
 from workers.planning.problem import PlannerSettings
 

@@ -18,10 +18,10 @@ import numpy as np
 
 from hyreach.arm_description import N_JOINTS, ArmDescription
 from hyreach.backbone import tip_pose
+from hyreach.ik import solve_ik
 from hyreach.se3 import Array
 from workers.planning.blockers import unknown_hotspot
 from workers.planning.checker import FeasibilityChecker
-from workers.planning.ik import solve_ik
 from workers.planning.problem import GoalCandidate, PlannerSettings, PlanningError
 
 MAX_GOAL_CONFIGS = 6  # per candidate

@@ -3,7 +3,7 @@ planner, to capture Img2Act's goal image (the paper's baseline is given a goal i
 the operator's "here is what the goal looks like").
 
 It uses the simulator's truth: the goal object's true shape and a ground-truth occupancy grid
-(for approach directions), then the model IK of `workers.planning.ik` from seeds spread over
+(for approach directions), then the model IK of `hyreach.ik` from seeds spread over
 the network's operating box, and checks each solution on the simulated arm (settled, no
 contact except with the goal itself, tip within `max_surface_m` of the goal's surface). Never
 use it in a method's own pipeline."""
@@ -44,9 +44,9 @@ def goal_configuration_by_ik(
     arm is left at it; reset the scene before a trial), or None. `box_lower`/`box_upper` (9,)
     bound the search (Img2Act can only command its output range)."""
     from hyreach.approach import approach_candidates
+    from hyreach.ik import solve_ik
     from hyreach.primitive_sdf import bounding_box
     from sim_backend.ground_truth_grid import ground_truth_grid
-    from workers.planning.ik import solve_ik
 
     inst = arm.scene_instance
     lo, hi = bounding_box(inst.goal(goal).shape)

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from workers.planning.kernels import arc_point, cc_params
+from hyreach.cc_kernels import arc_point, cc_params
 
 
 @njit(cache=True)

@@ -3,7 +3,7 @@
 import numpy as np
 
 from hyreach import DEFAULT_ARM, tip_pose
-from workers.planning.ik import solve_ik
+from hyreach.ik import solve_ik
 from workers.planning.problem import HOME
 
 

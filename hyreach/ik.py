@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from hyreach.arm_description import ArmDescription
+from hyreach.ik_kernel import dls_solve
 from hyreach.se3 import Array
-from workers.planning.ik_kernel import dls_solve
 
 
 def solve_ik(
