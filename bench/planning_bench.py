@@ -11,7 +11,13 @@ import time
 
 import numpy as np
 
-from bench.planning_measure import OMPL_PLANNERS, ProblemRecord, solve_problem, throughput
+from bench.planning_measure import (
+    OMPL_PLANNERS,
+    ProblemRecord,
+    edge_cost,
+    solve_problem,
+    throughput,
+)
 from bench.planning_ompl import callback_overhead
 from bench.planning_problems import SCENES, prepare, problems
 from bench.report import machine_line, pct, section_main
@@ -92,6 +98,32 @@ def throughput_section(quick: bool) -> list[str]:
         f"({best:,.0f}/s per CPU-second, tube mode, 100k per call).",
     ]
     return lines
+
+
+def edge_section(quick: bool) -> list[str]:
+    """Configurations per edge and time: the clearance certificate against even spacing."""
+    grid = ground_truth_grid(instantiate(load_scene("clutter"), 0))
+    r = edge_cost(grid, DEFAULT_ARM, 300 if quick else 3000)
+    return [
+        "### Edge checking (clutter scene, seed 0)",
+        "",
+        f"{r.n_edges:,} random edges from feasible configurations around HOME (the other end a "
+        "normal step of 0.25 rad per joint and 30 kPa per chamber), tau 6, the planner's "
+        f"{MOTION_MARGIN * 1000:.0f} mm margin. Certified: `FeasibilityChecker.edges`, "
+        "conservative advancement on the clearance field from both ends (docs/PLANNING.md). "
+        "Even: every configuration at the spacing the margin covers (the scheme the certificate "
+        "replaced), all checked. Configurations per edge are medians; time is CPU time per "
+        "edge (this thread).",
+        "",
+        "| scheme | configs per feasible edge | configs per infeasible edge | us per edge |",
+        "| --- | --- | --- | --- |",
+        f"| certified | {r.certified_feasible:.0f} | {r.certified_infeasible:.0f} | "
+        f"{r.certified_s * 1e6:.0f} |",
+        f"| even | {r.even_feasible:.0f} | {r.even_infeasible:.0f} | {r.even_s * 1e6:.0f} |",
+        "",
+        f"Feasible: {r.feasible:.0%} of the edges; the two schemes disagree on {r.disagree} "
+        f"(ratio of time per edge, even / certified: {r.even_s / r.certified_s:.1f}).",
+    ]
 
 
 def _scene_records(scene: str, seeds: range) -> list[ProblemRecord]:
@@ -251,6 +283,7 @@ def run(quick: bool) -> str:
         "",
     ]
     lines += throughput_section(quick)
+    lines += ["", *edge_section(quick)]
     records = {scene: _scene_records(scene, seeds) for scene in SCENES}
     prep = next(prepare(p, DEFAULT_ARM) for p in problems("clutter", range(50)) if p.candidates)
     overhead = callback_overhead(prep, 5_000 if quick else 20_000)

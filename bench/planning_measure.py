@@ -64,6 +64,63 @@ def throughput(
     )
 
 
+@dataclass(frozen=True)
+class EdgeCost:
+    """Edges certified by the clearance against the same edges evenly spaced at the margin's
+    step: share feasible (both agree or the counts say how often not), configurations checked
+    per edge (median, feasible and infeasible edges apart) and CPU seconds per edge."""
+
+    n_edges: int
+    feasible: float
+    disagree: int
+    certified_feasible: float
+    certified_infeasible: float
+    even_feasible: float
+    even_infeasible: float
+    certified_s: float
+    even_s: float
+
+
+def edge_cost(
+    grid: OccupancyGrid, arm: ArmDescription, n_edges: int, seed: int = 0, spread: float = 0.25
+) -> EdgeCost:
+    """Random edges around HOME (each end from `random_configurations`, the other end a normal
+    step of `spread` rad per joint and 30 kPa per chamber): checked by the planner's
+    certificate (`FeasibilityChecker.edges` with the 4 mm margin) and by even spacing at the
+    step the margin covers, every configuration checked (the scheme the certificate replaced)."""
+    from workers.planning.planner import MOTION_MARGIN
+
+    checker = FeasibilityChecker(grid, arm, tau=6, motion_margin=MOTION_MARGIN)
+    rng = np.random.default_rng(seed)
+    a = random_configurations(n_edges, seed)
+    b = a + np.c_[rng.normal(0, spread, (n_edges, 6)), rng.normal(0, 30, (n_edges, 3))]
+    b[:, 6:] = np.clip(b[:, 6:], 0.0, 100.0)
+    ok_a = checker.feasible(a)
+    a, b = a[ok_a], b[ok_a]  # edges from a feasible configuration, as the planner's are
+    step = 2 * (MOTION_MARGIN - 0.001) / np.sqrt(3)
+    n = (np.ceil(np.abs(b - a) @ checker.displacement_per_unit / step) + 1).astype(np.int64)
+    checker.edges(a[:2], b[:2], n[:2])  # compiled already; warm
+    c0 = time.thread_time()
+    ok, checked = checker.edges(a, b, n)
+    c1 = time.thread_time()
+    even = np.empty(len(a), dtype=bool)
+    for e in range(len(a)):
+        t = np.linspace(0.0, 1.0, int(n[e]))[:, None]
+        even[e] = bool(checker.check(a[e] + t * (b[e] - a[e])).feasible.all())
+    c2 = time.thread_time()
+    return EdgeCost(
+        n_edges=len(a),
+        feasible=float(ok.mean()),
+        disagree=int((ok != even).sum()),
+        certified_feasible=float(np.median(checked[ok])),
+        certified_infeasible=float(np.median(checked[~ok])),
+        even_feasible=float(np.median(n[even])),
+        even_infeasible=float(np.median(n[~even])),
+        certified_s=(c1 - c0) / len(a),
+        even_s=(c2 - c1) / len(a),
+    )
+
+
 @dataclass
 class PlannerRun:
     """One planner on one problem: solved, planning time (s; ours: the RRT* search, as the

@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("ompl")
 
 from bench.planning_bench import ompl_section, planning_section
-from bench.planning_measure import solve_problem, throughput
+from bench.planning_measure import edge_cost, solve_problem, throughput
 from bench.planning_ompl import callback_overhead, path_passes, plan_ompl
 from bench.planning_problems import Problem, goal_radius, home, prepare
 from hyreach import DEFAULT_ARM
@@ -37,6 +37,13 @@ def test_throughput_is_positive(easy):
             r = throughput(easy.grid, DEFAULT_ARM, mode, batch, 200, repeats=1)
             assert r.wall_rate > 0 and r.cpu_rate > 0
             assert 0.0 <= r.feasible_fraction <= 1.0
+
+
+def test_certified_edges_agree_with_even_spacing_at_a_fraction_of_the_checks(easy):
+    r = edge_cost(easy.grid, DEFAULT_ARM, 120, seed=1)
+    assert r.n_edges > 50 and 0.0 < r.feasible < 1.0
+    assert r.disagree <= 0.02 * r.n_edges  # different configurations, same verdict nearly always
+    assert r.certified_feasible < r.even_feasible / 2
 
 
 def test_ompl_adapter_finds_a_path_our_checker_accepts(easy):
