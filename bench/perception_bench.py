@@ -48,8 +48,9 @@ def true_surface(arm: PyBulletArm, views: list[CameraView], stride: int = 2) -> 
 
 
 def reconstruction_case(scene: str, seed: int) -> dict[str, float]:
-    """Accuracy, completeness and time of the stereo reconstruction from the 12 initial views
-    plus home, on one scene instance."""
+    """Accuracy, completeness and time of the stereo reconstruction from the first 12 initial
+    views (home and the 4 x 3 grid but one), on one scene instance, against the surface those
+    12 views see."""
     inst = instantiate(load_scene(scene), seed)
     with PyBulletArm() as arm:
         arm.reset(inst.scene, seed)
@@ -64,7 +65,8 @@ def reconstruction_case(scene: str, seed: int) -> dict[str, float]:
             assert arm.truth is not None
             T = arm.truth.true_camera_pose()
             truth_views.append(CameraView(v.rgb, T, v.K, v.stamp))
-        surface = true_surface(arm, truth_views)
+        # the surface those 12 views see (the up row and the rest see more than they reconstruct)
+        surface = true_surface(arm, truth_views[:12])
     views12 = views[:12]
     recon = StereoReconstructor()
     t0 = time.perf_counter()

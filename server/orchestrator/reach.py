@@ -65,7 +65,7 @@ async def plan_looking(
             if exc.look_at is None or look == opts.look_rounds or len(scene.views) >= MAX_VIEWS:
                 raise
             ctx.emit("look_again", round=look + 1, look_at=exc.look_at, reason=str(exc))
-            round_ = opts.explore_rounds + 1 + look  # numbered after the finding rounds
+            round_ = opts.explore_rounds + 2 + look  # after the finding and confirming rounds
             await explore(ctx, arm, scene, opts.extra_views, round_, exc.look_at)
             await reconstruct(ctx, scene)
             again = await detect(ctx, scene)

@@ -128,20 +128,25 @@ async def detect(ctx: JobContext, scene: Scene) -> DetectionReply:
 async def find_goal(ctx: JobContext, arm: ArmLink, scene: Scene) -> DetectionReply:
     """Explore, reconstruct and detect until the goal is found, with at most
     `explore_rounds` extra rounds of next-best views; then FAILED "goal not found". A goal
-    found but not confirmed (perception's `hint`) gets one round of views aimed at it."""
+    found but not confirmed (perception's `hint`) gets one round of views aimed at it, even
+    after the last of those rounds."""
     opts = ctx.request.options
     await explore(ctx, arm, scene, opts.views)
     found: DetectionReply | None = None
-    for round_ in range(opts.explore_rounds + 1):
+    round_ = 0
+    while True:
         await reconstruct(ctx, scene)
         rep = await detect(ctx, scene)
         if rep.found and (rep.candidates or rep.touch):
             if rep.hint is None or found is not None:
                 return rep  # confirmed, or already looked again once
             found = rep
-        if round_ == opts.explore_rounds or len(scene.views) >= MAX_VIEWS:
+        # a goal first found, unconfirmed, in the last round still gets its round aimed at it
+        last = opts.explore_rounds + (found is not None)
+        if round_ >= last or len(scene.views) >= MAX_VIEWS:
             break
-        await explore(ctx, arm, scene, opts.extra_views, round_ + 1, rep.hint)
+        round_ += 1
+        await explore(ctx, arm, scene, opts.extra_views, round_, rep.hint)
     if found is not None:
         return found
     raise ReachFailedError(

@@ -144,11 +144,13 @@ def visible_unknown(
     max_depth: float = 1.0,
     rays: tuple[int, int] = (24, 18),
     roi: tuple[Array, float] | None = None,
-) -> int:
+    weight: NDArray[np.float32] | None = None,
+) -> float:
     """How many distinct unknown voxels a camera at `T_world_cam` (4, 4) would see: rays through
     a `rays` (cols, rows) pixel lattice, marched at half-voxel steps until they meet an occupied
     voxel or `max_depth` m. Voxels outside the grid, or outside the ball `roi` (centre (3,) m,
-    radius m) when given, do not count."""
+    radius m) when given, do not count; with `weight` (the grid's voxels, raveled) each voxel
+    counts its weight."""
     w, h = image_size
     us = (np.arange(rays[0]) + 0.5) * w / rays[0]
     vs = (np.arange(rays[1]) + 0.5) * h / rays[1]
@@ -167,7 +169,58 @@ def visible_unknown(
     seen = inside & ~blocked & (state == UNKNOWN)
     if roi is not None:
         seen &= np.linalg.norm(pts - roi[0], axis=-1) <= roi[1]
-    return int(np.unique(flat[seen]).size)
+    cells = np.unique(flat[seen])
+    return float(cells.size) if weight is None else float(weight[cells].sum())
+
+
+UNSEEN_WEIGHT = 0.25  # what an unknown voxel no view has covered counts, against an occluded one
+
+
+def line_clear(grid: OccupancyGrid, a: Array, b: Array) -> bool:
+    """Whether the segment a -> b (3,) m passes no occupied voxel (sampled every half voxel;
+    unknown voxels do not block: a view along it would see into them)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    n = max(2, int(np.ceil(np.linalg.norm(b - a) / (grid.voxel / 2))) + 1)
+    pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    idx, inside = grid.index(pts)
+    idx = idx[inside]
+    return not bool((grid.states[idx[:, 0], idx[:, 1], idx[:, 2]] == OCCUPIED).any())
+
+
+def occlusion_weight(
+    grid: OccupancyGrid,
+    cams: Array,
+    K: Array,
+    size: tuple[int, int],
+    roi: tuple[Array, float],
+    max_depth: float = 1.0,
+) -> NDArray[np.float32]:
+    """Per voxel (raveled), what seeing it is worth when looking for a goal none of the views
+    `cams` (V, 4, 4) camera-to-world found: 1 for an unknown voxel inside some view's field of
+    view within `max_depth` m (occluded: behind what that view saw, where a hidden object is),
+    `UNSEEN_WEIGHT` for one no view covered (mostly the space above the views), 0 elsewhere.
+    Only voxels within the ball `roi` (centre (3,) m, radius m) are looked at."""
+    weight = np.zeros(grid.states.size, dtype=np.float32)
+    lo = np.clip(grid.index(roi[0] - roi[1])[0], 0, np.asarray(grid.shape) - 1)
+    hi = np.clip(grid.index(roi[0] + roi[1])[0] + 1, 0, np.asarray(grid.shape))
+    axes = [np.arange(a, b) for a, b in zip(lo, hi, strict=True)]
+    idx = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    idx = idx[grid.states[idx[:, 0], idx[:, 1], idx[:, 2]] == UNKNOWN]
+    centres = grid.centers(idx)
+    idx = idx[np.linalg.norm(centres - roi[0], axis=1) <= roi[1]]
+    centres = grid.centers(idx)
+    covered = np.zeros(len(idx), dtype=bool)
+    w, h = size
+    for T in cams:
+        pc = (centres - T[:3, 3]) @ T[:3, :3]  # camera frame
+        z = pc[:, 2]
+        ok = (z > 0.01) & (z <= max_depth)
+        u = K[0, 0] * pc[:, 0] / np.where(ok, z, 1.0) + K[0, 2]
+        v = K[1, 1] * pc[:, 1] / np.where(ok, z, 1.0) + K[1, 2]
+        covered |= ok & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    flat = np.ravel_multi_index(tuple(idx.T), grid.shape)
+    weight[flat] = np.where(covered, 1.0, UNSEEN_WEIGHT)
+    return weight
 
 
 def next_best_views(
@@ -186,7 +239,10 @@ def next_best_views(
     the ball of `nbv_region` m around the home camera, each looking at `target_hint` or at a
     frontier voxel (unknown, next to free space) ahead of the arm, scored by `visible_unknown`
     (times 0.2 + `target_sight` with a hint: a view that sees the target past what occludes it
-    counts six times one that does not); a chosen view's cells count as seen for the next.
+    counts six times one that does not; without one, `occlusion_weight`: occluded unknown space,
+    where a hidden goal is, counts four times space no view has covered, and half the candidates
+    look at an occluded voxel they have a clear line to); a chosen view's cells count as seen
+    for the next.
     Every view, the straight move to it from the one before (from `start` (9,), the arm's
     configuration now, default `home`) and the move from it back to `home`, keep the whole arm
     `SAFE_MARGIN` m clear of every occupied voxel and of the surface the arm stands on:
@@ -210,8 +266,21 @@ def next_best_views(
     K = arm.camera.K
     size = (arm.camera.width, arm.camera.height)
     safe = _SafeMoves(grid, arm, s.mount_z)
+    # looking for a goal no view found: occluded space counts more than space no view covered,
+    # and half the candidates look at an occluded voxel they have a clear line to (through a
+    # gap: a hole in a board, between leaves)
+    weight = (
+        occlusion_weight(grid, camera_of(visited, arm), K, size, roi)
+        if target_hint is None and len(visited)
+        else None
+    )
+    occluded = (
+        np.zeros((0, 3))
+        if weight is None
+        else grid.centers(np.stack(np.unravel_index(np.flatnonzero(weight == 1.0), grid.shape), 1))
+    )
     pool: list[tuple[Array, Array, Array]] = []
-    for _ in range(candidates * 4):
+    for attempt in range(candidates * 8):
         if len(pool) == candidates:
             break
         p = c0 + rng.uniform(-1, 1, 3) * s.nbv_region
@@ -219,7 +288,12 @@ def next_best_views(
             continue
         if len(seen_cams) and np.min(np.linalg.norm(seen_cams - p, axis=1)) < 0.03:
             continue
-        look = looks[rng.integers(len(looks))]
+        if len(occluded) and attempt % 2 == 0:
+            look = occluded[rng.integers(len(occluded))]
+            if not line_clear(grid, p, look):
+                continue
+        else:
+            look = looks[rng.integers(len(looks))]
         u, res = look_ik(home, p, look, arm)
         if res > 0.01 or not np.all((u >= arm.actuation_lower) & (u <= arm.actuation_upper)):
             continue
@@ -237,7 +311,7 @@ def next_best_views(
     here = home if start is None else np.asarray(start, dtype=float)
     while len(chosen) < count and pool:
         scores = [
-            (1 + visible_unknown(work, T, K, size, roi=roi)) * w
+            (1 + visible_unknown(work, T, K, size, roi=roi, weight=weight)) * w
             if safe.move(here, u) and safe.move(u, home)
             else 0.0
             for (u, T, _), w in zip(pool, sight, strict=True)

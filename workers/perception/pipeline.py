@@ -64,7 +64,8 @@ def perceive(
     nbv_count: int = 6,
 ) -> PerceptionRun:
     """Run perception for `query` from `home` (9,) and return the arm to home afterwards. A goal
-    found but not confirmed (the reply's `hint`) gets one more round of views aimed at it."""
+    found but not confirmed (the reply's `hint`) gets one more round of views aimed at it, even
+    after `max_rounds` rounds of looking for it."""
     parse_query(query)  # a malformed goal fails before anything moves
     recon = reconstructor or StereoReconstructor()
     timings: dict[str, float] = {}
@@ -89,7 +90,8 @@ def perceive(
             if reply.hint is None or found is not None:
                 break  # confirmed, or already looked again once
             found = (reply, cloud, grid, per_view)
-        if rounds >= max_rounds:
+        # a goal first found, unconfirmed, in the last round still gets its round aimed at it
+        if rounds >= max_rounds + (found is not None):
             break
         rounds += 1
         t5 = time.perf_counter()
