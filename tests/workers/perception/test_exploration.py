@@ -11,10 +11,13 @@ from hyreach.backbone import backbone_points
 from hyreach.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from workers.perception.exploration import (
     SAFE_MARGIN,
+    UNSEEN_WEIGHT,
     ExplorationSettings,
     camera_of,
     initial_viewpoints,
+    line_clear,
     next_best_views,
+    occlusion_weight,
 )
 
 HOME = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0, 0, 0, 0])
@@ -71,3 +74,52 @@ def test_next_best_views_keep_the_arm_clear_of_everything_seen():
         # and above the table the arm stands on (z = 0), which this grid never saw
         column = np.hypot(bb.points[..., 0], bb.points[..., 1]) < 1e-3
         assert np.all(column | (bb.points[..., 2] >= bb.radii[None] + SAFE_MARGIN - 0.005))
+
+
+def _board_with_a_hole() -> OccupancyGrid:
+    """The `holes` layout: free space up to a board at x = 0.72 m with a 12 cm square hole
+    (y -0.06..0.06, z 0.24..0.36), unknown behind it."""
+    grid = OccupancyGrid.empty(
+        np.array([-0.45, -0.65, -0.04]), np.array([1.2, 0.65, 1.0]), 0.01, FREE
+    )
+    c = grid.centers(np.argwhere(np.ones(grid.shape, bool))).reshape(*grid.shape, 3)
+    board = (np.abs(c[..., 0] - 0.72) < 0.006) & (np.abs(c[..., 1]) < 0.3) & (c[..., 2] < 0.45)
+    hole = (np.abs(c[..., 1]) < 0.06) & (np.abs(c[..., 2] - 0.30) < 0.06)
+    grid.states[board & ~hole] = OCCUPIED
+    grid.states[c[..., 0] > 0.726] = UNKNOWN
+    return grid
+
+
+def test_line_clear_stops_at_occupied_voxels_only():
+    grid = _board_with_a_hole()
+    assert line_clear(grid, [0.55, 0.0, 0.30], [0.85, 0.0, 0.30])  # through the hole
+    assert not line_clear(grid, [0.55, 0.0, 0.10], [0.85, 0.0, 0.10])  # through the board
+    assert line_clear(grid, [0.80, 0.0, 0.10], [0.90, 0.0, 0.10])  # unknown does not block
+
+
+def test_occluded_space_outweighs_space_no_view_covered():
+    grid = _board_with_a_hole()
+    T = camera_of(HOME, ARM)[0]
+    K, size = ARM.camera.K, (ARM.camera.width, ARM.camera.height)
+    fix = T[:3, 3] + 0.35 * T[:3, 2]
+    weight = occlusion_weight(grid, T[None], K, size, (fix, 0.3)).reshape(grid.shape)
+    ahead = grid.index(T[:3, 3] + 0.40 * T[:3, 2])[0]  # behind the board, on the optical axis
+    above = grid.index(fix + np.array([0.0, 0.0, 0.25]))[0]  # behind it, above the image
+    free = grid.index(np.array([0.6, 0.0, 0.2]))[0]
+    assert weight[tuple(ahead)] == 1.0
+    assert weight[tuple(above)] == UNSEEN_WEIGHT
+    assert weight[tuple(free)] == 0.0
+
+
+def test_a_goal_search_looks_through_the_hole():
+    """No view has found the goal: some next-best view looks through the hole at the occluded
+    space behind the board (its optical axis crosses the board's plane inside the hole)."""
+    grid = _board_with_a_hole()
+    views, _ = next_best_views(grid, HOME, HOME[None], ARM, 6, seed=1)
+    assert len(views)
+    T = camera_of(views, ARM)
+    c, d = T[:, :3, 3], T[:, :3, 2]
+    t = (0.72 - c[:, 0]) / d[:, 0]
+    hit = c + t[:, None] * d
+    through = (t > 0) & (np.abs(hit[:, 1]) < 0.06) & (np.abs(hit[:, 2] - 0.30) < 0.06)
+    assert through.any()
