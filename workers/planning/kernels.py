@@ -266,22 +266,20 @@ def check_batch(u, model, mode, stop, rigid_hits, soft_hits, soft_pen):
     exact counts."""
     pts = np.empty((9, 3))  # polyline: base, 6 DH origins, soft base (+1 spare)
     for b in range(u.shape[0]):
-        r, h, p, _ = _check_config(
-            u[b],
-            pts,
-            model,
-            mode,
-            stop,
-            False,
-        )
+        r, h, p, _ = _check_config(u[b], pts, model, mode, stop, False)
         rigid_hits[b], soft_hits[b], soft_pen[b] = r, h, p
 
 
-@njit(cache=True, fastmath=False)
-def _passes(r, h, p, mode, stop):
+@njit(cache=True, fastmath=False, _nrt=False)
+def _check_at(a, b, t, ub, pts, model, mode, stop, want_slack):
+    """Whether the configuration a + t (b - a) (into ub (9,)) passes the feasibility verdict
+    (`stop` as in `check_batch`), and its slack mm (`_check_config`)."""
+    for j in range(9):
+        ub[j] = a[j] + t * (b[j] - a[j])
+    r, h, p, slack = _check_config(ub, pts, model, mode, stop, want_slack)
     if mode == MODE_TIP:
-        return h == 0
-    return r == 0 and h <= stop and (p == 0 or mode != MODE_TUBE)
+        return h == 0, slack
+    return r == 0 and h <= stop and (p == 0 or mode != MODE_TUBE), slack
 
 
 @njit(cache=True, fastmath=False)
@@ -308,51 +306,24 @@ def check_edges(starts, ends, model, mode, stop, n_min, per_unit, margin_mm, ok,
     d_min = (margin_mm - 1.0) / root3k
     for e in range(starts.shape[0]):
         a, b = starts[e], ends[e]
-        n = 0
         if margin_mm > 1.0:
             bound = 0.0
             for j in range(9):
                 bound += abs(b[j] - a[j]) * per_unit[j]
             t_lo, t_hi = 0.0, 1.0
-            r, h, p, s_lo = _check_config(
-                a,
-                pts,
-                model,
-                mode,
-                stop,
-                True,
-            )
-            n += 1
-            good = _passes(r, h, p, mode, stop)
+            good, s_lo = _check_at(a, b, 0.0, ub, pts, model, mode, stop, True)
+            n = 1
             d_lo = (s_lo + margin_mm - 1.0) / root3k
             d_hi = 0.0
             if good and bound > 0.0:
-                r, h, p, s_hi = _check_config(
-                    b,
-                    pts,
-                    model,
-                    mode,
-                    stop,
-                    True,
-                )
+                good, s_hi = _check_at(a, b, 1.0, ub, pts, model, mode, stop, True)
                 n += 1
-                good = _passes(r, h, p, mode, stop)
                 d_hi = (s_hi + margin_mm - 1.0) / root3k
             low_side = True
             while good and (t_hi - t_lo) * bound > d_lo + d_hi:
                 t = t_lo + (d_lo + d_min) / bound if low_side else t_hi - (d_hi + d_min) / bound
-                for j in range(9):
-                    ub[j] = a[j] + t * (b[j] - a[j])
-                r, h, p, sl = _check_config(
-                    ub,
-                    pts,
-                    model,
-                    mode,
-                    stop,
-                    True,
-                )
+                good, sl = _check_at(a, b, t, ub, pts, model, mode, stop, True)
                 n += 1
-                good = _passes(r, h, p, mode, stop)
                 d = (sl + margin_mm - 1.0) / root3k
                 if low_side:
                     t_lo, d_lo = t, d
@@ -361,37 +332,20 @@ def check_edges(starts, ends, model, mode, stop, n_min, per_unit, margin_mm, ok,
                 low_side = not low_side
         else:
             m = max(2, n_min[e])
-            good = True
-            stride = 1
-            while stride * 2 < m:
-                stride *= 2
-            k, level = 0, -1  # the two ends, then odd multiples of each stride, halving
-            while good:
-                if level < 0:
-                    t = 0.0 if k == 0 else 1.0
-                    k += 1
-                    if k == 2:
-                        level, k = stride, stride
-                else:
-                    if k >= m - 1:
-                        level //= 2
-                        if level < 1:
-                            break
-                        k = level
-                        continue
-                    t = k / (m - 1)
-                    k += 2 * level
-                for j in range(9):
-                    ub[j] = a[j] + t * (b[j] - a[j])
-                r, h, p, _ = _check_config(
-                    ub,
-                    pts,
-                    model,
-                    mode,
-                    stop,
-                    False,
-                )
+            good, _ = _check_at(a, b, 0.0, ub, pts, model, mode, stop, False)
+            n = 1
+            if good:
+                good, _ = _check_at(a, b, 1.0, ub, pts, model, mode, stop, False)
                 n += 1
-                good = _passes(r, h, p, mode, stop)
+            level = 1  # then the odd multiples of each power-of-two stride, halving
+            while level * 2 < m:
+                level *= 2
+            while good and level >= 1:
+                for k in range(level, m - 1, 2 * level):
+                    good, _ = _check_at(a, b, k / (m - 1), ub, pts, model, mode, stop, False)
+                    n += 1
+                    if not good:
+                        break
+                level //= 2
         ok[e] = good
         checked[e] = n
