@@ -257,25 +257,8 @@ class FeasibilityChecker:
             if self._soft_clearance is self._clearance
             else np.pad(self._soft_clearance, 1, constant_values=self._outside).ravel()
         )
-        self._model = (
-            self._dh,
-            self._cos_alpha,
-            self._sin_alpha,
-            float(arm.rigid.mount_length),
-            self._rigid_seg,
-            self._rigid_frac,
-            self._rigid_need,
-            self._group_start,
-            self._group_seg,
-            self._group_frac,
-            self._group_need,
-            self._soft_ds,
-            int(n_soft),
-            self._soft_group_start,
-            self._soft_group_need,
-            self._group_pad,
-            float(self._soft_need),
-            float(self._pen_need),
+        arm_part = (self._dh, self._cos_alpha, self._sin_alpha, float(arm.rigid.mount_length))
+        field_part = (
             self._dirs,
             float(arm.soft.pressure_max),
             self._coeffs,
@@ -286,17 +269,48 @@ class FeasibilityChecker:
             float(v),
             float(self._outside),
         )
+
+        def model(
+            rigid_need: Array, group_need: Array, soft_group_need: Array, soft: float, pen: float
+        ) -> tuple[object, ...]:
+            """The kernel's model tuple (`kernels.check_batch`) with these needs (mm)."""
+            return (
+                *arm_part,
+                self._rigid_seg,
+                self._rigid_frac,
+                rigid_need,
+                self._group_start,
+                self._group_seg,
+                self._group_frac,
+                group_need,
+                self._soft_ds,
+                int(n_soft),
+                self._soft_group_start,
+                soft_group_need,
+                self._group_pad,
+                float(soft),
+                float(pen),
+                *field_part,
+            )
+
+        self._model = model(
+            self._rigid_need,
+            self._group_need,
+            self._soft_group_need,
+            self._soft_need,
+            self._pen_need,
+        )
         # the same checks with the needs the margin protects (what certified edges guarantee
         # between their checked configurations): every need less the margin, soft membership
         # in "points" mode unchanged
         m_mm = self.motion_margin * 1000.0
-        plain = list(self._model)
-        plain[6] = self._rigid_need - m_mm
-        plain[10] = self._group_need - m_mm
-        plain[14] = self._soft_group_need - m_mm
-        plain[16] = self._soft_need if mode == "points" else self._soft_need - m_mm
-        plain[17] = self._pen_need - m_mm
-        self._plain_model = tuple(plain)
+        self._plain_model = model(
+            self._rigid_need - m_mm,
+            self._group_need - m_mm,
+            self._soft_group_need - m_mm,
+            self._soft_need if mode == "points" else self._soft_need - m_mm,
+            self._pen_need - m_mm,
+        )
 
     @property
     def n_rigid_samples(self) -> int:
