@@ -14,7 +14,7 @@ from bench.planning_problems import Problem, home, prepare, random_configuration
 from hyreach.arm_description import ArmDescription
 from hyreach.occupancy import OccupancyGrid
 from workers.planning.checker import CheckMode, FeasibilityChecker
-from workers.planning.edges import path_cost
+from workers.planning.edges import even_samples, path_cost
 from workers.planning.planner import plan_path
 from workers.planning.problem import PlanningError
 from workers.planning.shortcut import shortcut
@@ -97,8 +97,7 @@ def edge_cost(
     b[:, 6:] = np.clip(b[:, 6:], 0.0, 100.0)
     ok_a = checker.feasible(a)
     a, b = a[ok_a], b[ok_a]  # edges from a feasible configuration, as the planner's are
-    step = 2 * (MOTION_MARGIN - 0.001) / np.sqrt(3)
-    n = (np.ceil(np.abs(b - a) @ checker.displacement_per_unit / step) + 1).astype(np.int64)
+    n = even_samples(checker, a, b, np.ones(9), np.inf)  # the margin's step alone
     checker.edges(a[:2], b[:2], n[:2])  # compiled already; warm
     c0 = time.thread_time()
     ok, checked = checker.edges(a, b, n)

@@ -21,7 +21,7 @@ import ompl.util as ou
 from bench.planning_problems import Prepared
 from hyreach.se3 import Array
 from workers.planning.checker import FeasibilityChecker
-from workers.planning.edges import edges_feasible, metric_distance, path_cost
+from workers.planning.edges import edges_feasible, even_samples, path_cost
 
 OmplPlanner = Literal["RRTstar", "RRTConnect"]
 DIM = 9
@@ -186,12 +186,8 @@ def path_passes(prep: Prepared, path: Array) -> bool:
     (the checker's needs less the margin) at evenly spaced configurations, no farther apart
     than our resolution nor than (margin - 1 mm) 2 / sqrt(3) of backbone motion: a dense check
     independent of the clearance certificate the planners' edge checks use."""
-    chk, s = prep.checker, prep.settings
-    a, b = path[:-1], path[1:]
-    n = np.maximum(2, np.ceil(metric_distance(a, b, prep.w) / s.edge_resolution) + 1)
-    if chk.motion_margin > 0.001:
-        step = 2 * (chk.motion_margin - 0.001) / np.sqrt(3)
-        n = np.maximum(n, np.ceil(np.abs(b - a) @ chk.displacement_per_unit / step) + 1)
+    chk, a, b = prep.checker, path[:-1], path[1:]
+    n = even_samples(chk, a, b, prep.w, prep.settings.edge_resolution)
     pts = np.concatenate(
         [a[e] + np.linspace(0.0, 1.0, int(k))[:, None] * (b[e] - a[e]) for e, k in enumerate(n)]
     )

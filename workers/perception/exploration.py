@@ -207,8 +207,8 @@ def occlusion_weight(
     idx = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     idx = idx[grid.states[idx[:, 0], idx[:, 1], idx[:, 2]] == UNKNOWN]
     centres = grid.centers(idx)
-    idx = idx[np.linalg.norm(centres - roi[0], axis=1) <= roi[1]]
-    centres = grid.centers(idx)
+    near = np.linalg.norm(centres - roi[0], axis=1) <= roi[1]
+    idx, centres = idx[near], centres[near]
     covered = np.zeros(len(idx), dtype=bool)
     w, h = size
     for T in cams:

@@ -15,6 +15,22 @@ def metric_distance(a: Array, b: Array, w: Array) -> Array:
     return np.asarray(np.linalg.norm((np.asarray(b) - np.asarray(a)) * w, axis=-1))
 
 
+def even_samples(
+    checker: FeasibilityChecker, starts: Array, ends: Array, w: Array, resolution: float
+) -> NDArray[np.int64]:
+    """How many evenly spaced configurations (E,) each edge starts[e] -> ends[e] (E, 9) needs:
+    no farther apart than `resolution` (metric units) and, with the checker's motion margin m
+    (above 1 mm), moving no point of the arm more than 2 (m - 1 mm) / sqrt(3) between two, so
+    that what passes at them with the margin holds all along the edge."""
+    starts, ends = np.atleast_2d(starts), np.atleast_2d(ends)
+    n = np.maximum(2, np.ceil(metric_distance(starts, ends, w) / resolution).astype(np.int64) + 1)
+    if checker.motion_margin > 0.001:
+        bound = np.abs(ends - starts) @ checker.displacement_per_unit
+        step = 2 * (checker.motion_margin - 0.001) / np.sqrt(3)
+        n = np.maximum(n, np.ceil(bound / step).astype(np.int64) + 1)
+    return n
+
+
 def edges_feasible(
     checker: FeasibilityChecker, starts: Array, ends: Array, w: Array, resolution: float
 ) -> NDArray[np.bool_]:
@@ -29,15 +45,7 @@ def edges_feasible(
     ends = np.atleast_2d(np.asarray(ends, dtype=np.float64))
     if not (np.isfinite(starts).all() and np.isfinite(ends).all()):
         raise LimitError("edge ends must be finite configurations")
-    d = metric_distance(starts, ends, w)
-    n = np.maximum(2, np.ceil(d / resolution).astype(np.int64) + 1)
-    if checker.motion_margin > 0.001:
-        # between two samples no point of the arm moves more than 2 (m - 1 mm) / sqrt(3), so
-        # what passes at the samples with the margin m holds all along the edge
-        bound = np.abs(ends - starts) @ checker.displacement_per_unit
-        step = 2 * (checker.motion_margin - 0.001) / np.sqrt(3)
-        n = np.maximum(n, np.ceil(bound / step).astype(np.int64) + 1)
-    return checker.edges(starts, ends, n)[0]
+    return checker.edges(starts, ends, even_samples(checker, starts, ends, w, resolution))[0]
 
 
 def path_cost(path: Array, w: Array) -> float:
