@@ -193,7 +193,7 @@ class FeasibilityChecker:
         self._rigid_need = (np.asarray(need, dtype=np.float64) + motion_margin) * 1000.0  # mm
         self._group_need = np.array(
             [
-                self._rigid_need[a:b].max() + np.sqrt(3) * h * 1000.0 + 1e-6
+                self._rigid_need[a:b].max() + (h + 3 * half_diag) * 1000.0 + 1.0 + 1e-6
                 for a, b, h in zip(
                     self._group_start[:-1], self._group_start[1:], self._group_half, strict=True
                 )

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from hyreach.cc_kernels import arc_point, cc_params
+from hyreach.cc_kernels import cc_params
 
 MODE_TUBE, MODE_POINTS, MODE_TIP = 0, 1, 2
 
@@ -68,6 +68,28 @@ def _interp_inner(flat, shape, origin, inv_voxel, x, y, z, pad):
     ):
         return -1.0
     return _trilinear(flat, shape[1], shape[2], u, v, w, i, j, k)
+
+
+@njit(cache=True, fastmath=False)
+def _cell_inner(flat, shape, origin, inv_voxel, x, y, z, pad):
+    """The padded field's value in the cell holding (x, y, z) when that cell is at least `pad`
+    cells inside the grid's faces, else -1: one read, no blend. Every trilinear corner of a
+    point within h m of (x, y, z) is within h + 3 half voxel diagonals of that cell's centre,
+    and the field (whole millimetres rounded down of a 1-Lipschitz clearance) is more than its
+    value there less that distance less 1 mm, for h up to (pad - 2) voxels."""
+    i = math.floor((x - origin[0]) * inv_voxel)
+    j = math.floor((y - origin[1]) * inv_voxel)
+    k = math.floor((z - origin[2]) * inv_voxel)
+    if (
+        i < pad
+        or j < pad
+        or k < pad
+        or i + pad >= shape[0]
+        or j + pad >= shape[1]
+        or k + pad >= shape[2]
+    ):
+        return -1.0
+    return float(flat[(i * shape[1] + j) * shape[2] + k])
 
 
 @njit(cache=True, fastmath=False)
@@ -156,14 +178,14 @@ def _check_config(ub, pts, model, mode, stop, want_slack):
     rigid = 0
     if mode != MODE_TIP:
         for g in range(group_seg.shape[0]):
-            # a chunk of a link whose middle is far enough from everything cannot have a sample
-            # below its need (the field's slope is at most sqrt(3)): skip its samples
+            # a chunk of a link whose middle's cell is far enough from everything cannot have a
+            # sample below its need (`_cell_inner`): skip its samples
             s = group_seg[g]
             f = group_frac[g]
             x = pts[s, 0] + f * (pts[s + 1, 0] - pts[s, 0])
             y = pts[s, 1] + f * (pts[s + 1, 1] - pts[s, 1])
             z = pts[s, 2] + f * (pts[s + 1, 2] - pts[s, 2])
-            c = _interp_inner(clearance, shape, origin, inv_voxel, x, y, z, group_pad)
+            c = _cell_inner(clearance, shape, origin, inv_voxel, x, y, z, group_pad)
             if c >= group_need[g]:
                 slack = min(slack, c - group_need[g])
                 continue
@@ -184,12 +206,16 @@ def _check_config(ub, pts, model, mode, stop, want_slack):
         if stop >= 0 and rigid > 0:
             return rigid, 0, 0, slack
     # CC shape from the pressures: bending plane (cphi, sphi), curvature kappa (1/m). The
-    # sample at arc length s has half-angle h = kappa s / 2, radial offset 2 sin^2 h / kappa
-    # and axial 2 sin h cos h / kappa; h grows by kappa soft_ds / 2 from sample to sample
+    # point at arc length s has half-angle h = kappa s / 2, radial offset 2 sin^2 h / kappa and
+    # axial 2 sin h cos h / kappa. Sample i (s = (i + 1) soft_ds) has h = 2 (i + 1) q and a
+    # chunk's middle an odd or even multiple of q = kappa soft_ds / 4, so one sine and cosine
+    # give them all, by rotation: (ch, sh) is (cos h, sin h) at the chunk's first sample
     kappa, cphi, sphi = cc_params(ub[6], ub[7], ub[8], dirs, p_max, coeffs)
     straight = abs(kappa) < 1e-9
-    dh_half = 0.5 * kappa * soft_ds
-    cd, sd = math.cos(dh_half), math.sin(dh_half)
+    q = 0.25 * kappa * soft_ds
+    cq, sq = math.cos(q), math.sin(q)
+    cd, sd = cq * cq - sq * sq, 2.0 * sq * cq  # rotation by 2 q: one sample on
+    ch, sh = cd, sd
     hits = 0
     pen = 0
     for g in range(soft_group_start.shape[0] - 1):
@@ -198,8 +224,17 @@ def _check_config(ub, pts, model, mode, stop, want_slack):
             if last < n_soft:
                 continue
             first = n_soft - 1
+            h = 0.5 * kappa * n_soft * soft_ds
+            ch, sh = math.cos(h), math.sin(h)
         elif last - first > 1:  # the chunk's middle: clear enough, and none of it touches
-            radial, axial = arc_point(kappa, 0.5 * (first + last + 1) * soft_ds)
+            cm, sm = ch, sh
+            for _ in range(last - first - 1):  # h + (last - first - 1) q
+                cm, sm = cm * cq - sm * sq, sm * cq + cm * sq
+            if straight:
+                s_mid = 0.5 * (first + last + 1) * soft_ds
+                radial, axial = 0.5 * kappa * s_mid * s_mid, s_mid
+            else:
+                radial, axial = 2.0 * sm * sm / kappa, 2.0 * sm * cm / kappa
             lx, ly = cphi * radial, sphi * radial
             x = bx + r00 * lx + r01 * ly + r02 * axial
             y = by + r10 * lx + r11 * ly + r12 * axial
@@ -207,9 +242,10 @@ def _check_config(ub, pts, model, mode, stop, want_slack):
             c = _interp_inner(soft_clearance, shape, origin, inv_voxel, x, y, z, group_pad)
             if c >= soft_group_need[g]:
                 slack = min(slack, c - soft_group_need[g])
+                for _ in range(last - first + 1):  # on to the next chunk's first sample
+                    cm, sm = cm * cq - sm * sq, sm * cq + cm * sq
+                ch, sh = cm, sm
                 continue
-        h = 0.5 * kappa * (first + 1) * soft_ds
-        ch, sh = math.cos(h), math.sin(h)
         for i in range(first, last):
             if straight:
                 radial, axial = 0.5 * kappa * ((i + 1) * soft_ds) ** 2, (i + 1) * soft_ds
