@@ -1,16 +1,20 @@
 """From 2-D detections in several views to one 3-D target.
 
 Each detection selects the cloud points that project inside its mask and lie on the surface the
-view sees (within a few millimetres of the nearest point there). Detections whose points are
-within `merge_distance` of each other are the same object; an object's centre is the centre of
-a sphere fitted to its points (for round objects; otherwise the visible centroid pushed back by
-half the object's radius along the viewing direction), its confidence the mean detection score
-times the share of views that saw it, and its size is checked against the category's.
+view sees (within a few millimetres of the nearest point there), and keeps those the other
+views agree show the object's colour (`visibility`: stereo puts some of an object's pixels on
+the rim of the hole or the leaf in front of it). Detections whose points are within
+`merge_distance` of each other are the same object. An object's centre comes from its surface
+points when they are many (a sphere fitted to them for round objects, the top face over its
+support for upright ones, else the visible centroid pushed back by half the object's radius
+along the viewing direction); a compact object seen by fewer points is located from its masks,
+occluders allowed for (`sphere_fit`). Its confidence is the mean detection score times the share
+of views that saw it, and its size is checked against the category's.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -32,6 +36,21 @@ from workers.perception.silhouettes import (
     silhouette_ray,
     sphere_from_silhouettes,
 )
+from workers.perception.sphere_fit import fit_visible_sphere
+from workers.perception.visibility import ViewDepths, colour_consistent
+
+# surface points (from 3+ views) enough to locate an object better than its masks do (measured
+# on the built-in scenes: masks bleed a pixel or two past a well-lit fruit, which a sphere fit
+# to thousands of points does not; fits to about 500 points were 3-5 cm off, for an apple
+# behind leaves and one seen through a hole)
+WELL_SEEN_POINTS = 1000
+COMPACT = ("round", "box")  # shapes a sphere fitted to the masks stands in for
+FIT_STARTS = (-0.04, 0.0, 0.04, 0.08)  # m along the viewing direction from the estimate
+# the most a mask fit's RMS residual may be (m) for it to stand: a sphere explains the masks of
+# an object seen whole or past an occluder to a few micrometres; masks it cannot explain (merged
+# with a same-coloured neighbour, or past an occluder the reconstruction missed) leave 0.1 mm or
+# more (measured on the built-in scenes)
+MAX_FIT_RMS = 1e-4
 
 
 @dataclass(frozen=True)
@@ -135,9 +154,11 @@ def locate(
     """Object hypotheses for the query, most confident first; those whose size does not suit
     the category are dropped."""
     items: list[tuple[int, int, Array, float]] = []
+    depths = ViewDepths(views, cloud)
     for vi, dets in enumerate(detections):
         for di, det in enumerate(dets):
             pts = surface_points(views[vi], det, cloud)
+            pts = pts[colour_consistent(pts, det.band, depths)]
             if len(pts) >= min_points:
                 items.append((vi, di, pts, det.score))
     clusters: list[list[int]] = []
@@ -166,8 +187,11 @@ def locate(
         centre, radius, size = _centre(pts, cloud.points, views, seen, query.spec.shape, sil)
         confirmed = len(seen) >= 3 and len(pts) >= 30
         if query.spec.shape == "round":
-            centre, radius, sil_ok = refine_round(centre, radius, views, detections)
-            size, confirmed = radius, confirmed or sil_ok
+            x, r, sil_ok = refine_round(centre, radius, views, detections)
+            confirmed = confirmed or sil_ok
+            if not _well_seen(len(seen), len(pts)):
+                centre, radius = x, r
+            size = radius
         if not lo * 0.6 <= size <= hi * 1.3:
             continue
         score = float(np.mean([items[k][3] for k in members]))
@@ -176,10 +200,22 @@ def locate(
         out.append(Located(centre, radius, confidence, support, pts, confirmed))
     if not out:
         out = _triangulated(views, detections, lo, hi, query.spec.shape != "elongated")
+    if query.spec.shape in COMPACT:  # the masks, occluders allowed for, unless points are many
+        for k, t in enumerate(out):
+            if _well_seen(len({v for v, _ in t.support}), len(t.points)):
+                continue
+            fit = fit_masks(t.position, t.radius, views, detections, depths, (lo, hi))
+            if fit is not None and fit[2] <= MAX_FIT_RMS:
+                out[k] = replace(t, position=fit[0], radius=fit[1])
     out.sort(key=lambda t: -t.confidence)
     if query.spatial and len(out) > 1:
         out = _spatial_order(out, query.spatial)
     return out
+
+
+def _well_seen(n_views: int, n_points: int) -> bool:
+    """Whether an object's surface points locate it better than its masks."""
+    return n_views >= 3 and n_points >= WELL_SEEN_POINTS
 
 
 def _centroid_ray(view: CameraView, det: Detection2D) -> tuple[Array, Array]:
@@ -245,8 +281,23 @@ def refine_round(
     them: where its complete silhouettes' rays meet (`sphere_from_silhouettes`) when two or
     more do, else the given estimate. The masks used are those (one per view) whose
     enclosing-circle ray passes within two radii of `centre`."""
-    used: list[tuple[CameraView, Detection2D, SilhouetteRay]] = []
-    for view, dets in zip(views, detections, strict=True):
+    used = _masks_near(centre, radius, views, detections)
+    if len(used) < 2:
+        return centre, radius, False
+    fit = sphere_from_silhouettes([u[2] for u in used])
+    if fit is None:
+        return centre, radius, False
+    x, r, spread = fit
+    return x, r, spread >= np.radians(8.0)
+
+
+def _masks_near(
+    centre: Array, radius: float, views: list[CameraView], detections: list[list[Detection2D]]
+) -> list[tuple[int, Detection2D, SilhouetteRay]]:
+    """Per view, the detection (with its view index and enclosing-circle ray) whose ray passes
+    nearest `centre` (3,) m, if within two radii of it."""
+    used: list[tuple[int, Detection2D, SilhouetteRay]] = []
+    for i, (view, dets) in enumerate(zip(views, detections, strict=True)):
         near = [
             (ray_distance(centre, ray), d, ray)
             for d in dets
@@ -255,14 +306,32 @@ def refine_round(
         near = [t for t in near if t[0] < 2 * radius]
         if near:
             _, det, ray = min(near, key=lambda t: t[0])
-            used.append((view, det, ray))
+            used.append((i, det, ray))
+    return used
+
+
+def fit_masks(
+    centre: Array,
+    radius: float,
+    views: list[CameraView],
+    detections: list[list[Detection2D]],
+    depths: ViewDepths,
+    size: tuple[float, float],
+) -> tuple[Array, float, float] | None:
+    """A compact object's centre (3,) m and radius m from its masks near the estimate
+    (`centre`, `radius`), occluders allowed for (`sphere_fit.fit_visible_sphere`, radius within
+    the category's `size` m), started at the estimate and along the mean viewing direction
+    before and beyond it (`FIT_STARTS`), and the fit's RMS residual (m); None with masks in
+    fewer than two views."""
+    used = _masks_near(centre, max(radius, size[0]), views, detections)
     if len(used) < 2:
-        return centre, radius, False
-    fit = sphere_from_silhouettes([u[2] for u in used])
-    if fit is None:
-        return centre, radius, False
-    x, r, spread = fit
-    return x, r, spread >= np.radians(8.0)
+        return None
+    ray = centre - np.mean([views[i].T_world_cam[:3, 3] for i, _, _ in used], axis=0)
+    ray /= np.linalg.norm(ray) or 1.0
+    r0 = 0.5 * (size[0] + size[1])
+    starts = [(centre + t * ray, r0) for t in FIT_STARTS]
+    fit = fit_visible_sphere(views, [(i, d.mask) for i, d, _ in used], depths, starts, size)
+    return fit
 
 
 def _spatial_order(found: list[Located], spatial: tuple[tuple[int, int], ...]) -> list[Located]:
