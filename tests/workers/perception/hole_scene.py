@@ -11,22 +11,12 @@ from hyreach.se3 import Array
 from hyreach.state import CameraView
 from workers.perception.cloud import PointCloud
 
+from .synthetic import look_at
+
 BOARD_X, WALL_X = 0.72, 1.0
 HOLE_Y, HOLE_Z = (-0.06, 0.06), (0.24, 0.36)
 CENTRE, RADIUS = np.array([0.80, 0.0, 0.15]), 0.035
 WOOD, RED, GREY = (200, 170, 130), (200, 20, 20), (150, 150, 150)
-
-
-def look_at(position: Array, target: Array) -> Array:
-    """Camera pose T_world_cam (4, 4), OpenCV axes, at `position` looking at `target`."""
-    z = target - position
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
-    T[:3, 3] = position
-    return T
 
 
 def _in_hole(y: Array, z: Array) -> Array:

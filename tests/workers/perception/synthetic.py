@@ -1,5 +1,5 @@
 """A synthetic scene with known geometry: a randomly textured plane seen by a grid of cameras,
-rendered exactly by a homography (no simulator)."""
+rendered exactly by a homography (no simulator); and camera and detection helpers."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import numpy as np
 from hyreach import DEFAULT_ARM
 from hyreach.se3 import Array
 from hyreach.state import CameraView
+from workers.perception.detection.detector import Detection2D
 
 PLANE_POINT = np.array([0.6, 0.0, 0.2])
 
@@ -66,3 +67,22 @@ def render_plane(T_world_cam: Array, tex: np.ndarray, extent: float = 1.0) -> Ca
 def plane_distance(points: Array) -> Array:
     _, _, n = plane_axes()
     return np.abs((points - PLANE_POINT) @ n)
+
+
+def look_at(position: Array, target: Array) -> Array:
+    """Camera pose T_world_cam (4, 4), OpenCV axes, at `position` looking at `target`."""
+    z = target - position
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+    T[:3, 3] = position
+    return T
+
+
+def detection(mask: np.ndarray, label: str = "apple", band: str = "red") -> Detection2D:
+    """A detection of score 1 with this mask (H, W) and its bounding box."""
+    ys, xs = np.nonzero(mask)
+    box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
+    return Detection2D(box=box, mask=mask, score=1.0, label=label, band=band)

@@ -5,20 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.workers.perception import hole_scene
 from workers.perception.cloud import PointCloud
-from workers.perception.detection.detector import Detection2D
 from workers.perception.detection.query import parse_query
 from workers.perception.localise import locate
 
-
-def _detections(masks: list[np.ndarray]) -> list[list[Detection2D]]:
-    out = []
-    for m in masks:
-        ys, xs = np.nonzero(m)
-        box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
-        out.append([Detection2D(box=box, mask=m, score=0.9, label="apple", band="red")])
-    return out
+from . import hole_scene
+from .synthetic import detection
 
 
 @pytest.mark.parametrize("sphere_points", [False, True])
@@ -32,7 +24,7 @@ def test_a_sphere_clipped_by_a_hole_is_located_within_4_mm(sphere_points):
     if not sphere_points:
         keep = ~np.all(full.colors == hole_scene.RED, axis=1)
     cloud = PointCloud(full.points[keep], full.colors[keep], full.confidence[keep])
-    found = locate(parse_query("the red apple"), views, _detections(masks), cloud)
+    found = locate(parse_query("the red apple"), views, [[detection(m)] for m in masks], cloud)
     assert found
     assert np.linalg.norm(found[0].position - hole_scene.CENTRE) < 0.004
     assert abs(found[0].radius - hole_scene.RADIUS) < 0.004

@@ -9,20 +9,9 @@ from hypothesis import strategies as st
 from hyreach import DEFAULT_ARM
 from hyreach.se3 import Array
 from hyreach.state import CameraView
-from workers.perception.detection.detector import Detection2D
 from workers.perception.silhouettes import silhouette_ray, sphere_from_silhouettes
 
-
-def look_at(position: Array, target: Array) -> Array:
-    """Camera pose T_world_cam (4, 4), OpenCV axes, at `position` looking at `target`."""
-    z = target - position
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
-    T[:3, 3] = position
-    return T
+from .synthetic import detection, look_at
 
 
 def sphere_mask(T: Array, centre: Array, radius: float) -> np.ndarray:
@@ -36,12 +25,6 @@ def sphere_mask(T: Array, centre: Array, radius: float) -> np.ndarray:
     t = d @ w
     dist = np.linalg.norm(w[None] - t[:, None] * d, axis=1)
     return ((dist <= radius) & (t > 0)).reshape(cam.height, cam.width)
-
-
-def detection(mask: np.ndarray) -> Detection2D:
-    ys, xs = np.nonzero(mask)
-    box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
-    return Detection2D(box=box, mask=mask, score=1.0, label="apple", band="red")
 
 
 def view(T: Array) -> CameraView:

@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.workers.perception import hole_scene
 from workers.perception.silhouettes import silhouette_ray, sphere_from_silhouettes
 from workers.perception.sphere_fit import fit_visible_sphere
 from workers.perception.visibility import ViewDepths
+
+from . import hole_scene
+from .synthetic import detection
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +47,7 @@ def test_clipped_masks_locate_the_sphere(scene, offset):
 def test_enclosing_circles_of_clipped_masks_do_not(scene):
     """The reason for the fit: the clipped masks' enclosing circles miss the centre."""
     views, masks, _ = scene
-    rays = [silhouette_ray(v, _det(m)) for v, m in zip(views, masks, strict=True)]
+    rays = [silhouette_ray(v, detection(m)) for v, m in zip(views, masks, strict=True)]
     fit = sphere_from_silhouettes([r for r in rays if r is not None])
     assert fit is None or np.linalg.norm(fit[0] - hole_scene.CENTRE) > 0.006
 
@@ -58,11 +60,3 @@ def test_fewer_than_two_views_give_none(scene):
         )
         is None
     )
-
-
-def _det(mask):
-    from workers.perception.detection.detector import Detection2D
-
-    ys, xs = np.nonzero(mask)
-    box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
-    return Detection2D(box=box, mask=mask, score=1.0, label="apple", band="red")

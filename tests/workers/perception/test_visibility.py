@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.workers.perception import hole_scene
 from workers.perception.visibility import ViewDepths, colour_consistent, colour_votes
+
+from . import hole_scene
 
 
 def test_points_on_the_object_are_kept_and_points_on_the_rim_are_not():
