@@ -55,6 +55,19 @@ def project(view: CameraView, points: Array) -> tuple[Array, Array, Array]:
         return uv[:, 0] / z, uv[:, 1] / z, z
 
 
+def pixels(
+    view: CameraView, points: Array, shape: tuple[int, int]
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], Array]:
+    """Of world points (N, 3): the indices (M,) of those projecting in front of the camera into
+    an image of `shape` (H, W) (to the nearest pixel), their pixel rows and columns (M,) and
+    depths (M,) m."""
+    u, v, z = project(view, points)
+    H, W = shape
+    ui, vi = np.round(u), np.round(v)
+    idx = np.flatnonzero((z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)).astype(np.int64)
+    return idx, vi[idx].astype(np.int64), ui[idx].astype(np.int64), z[idx]
+
+
 def consistent_views(
     views: list[CameraView],
     depths: list[NDArray[np.float32]],
@@ -69,14 +82,8 @@ def consistent_views(
     centres = np.array([v.T_world_cam[:3, 3] for v in views])
     near = np.argsort(np.linalg.norm(centres - centres[i], axis=1))[1 : neighbours + 1]
     for k in near:
-        vk, dk = views[k], depths[k]
-        u, v, z = project(vk, points)
-        h, w = dk.shape
-        ui, vi = np.round(u).astype(np.int64), np.round(v).astype(np.int64)
-        inside = (z > 0) & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
-        dz = np.full(len(points), np.nan, np.float32)
-        dz[inside] = dk[vi[inside], ui[inside]]
-        count += (np.abs(dz - z) <= rel_tol * z).astype(np.int32)
+        idx, rows, cols, z = pixels(views[k], points, depths[k].shape)
+        count[idx] += (np.abs(depths[k][rows, cols] - z) <= rel_tol * z).astype(np.int32)
     return count
 
 

@@ -27,7 +27,7 @@ from workers.perception.detection.detector import Detection2D
 from workers.perception.detection.query import GoalQuery
 from workers.perception.detection.regions import band_mask, to_hsv
 from workers.perception.detection.vocabulary import BANDS
-from workers.perception.fusion import project
+from workers.perception.fusion import pixels
 from workers.perception.shapes import largest_cluster, round_centre, upright_centre
 from workers.perception.silhouettes import (
     SilhouetteRay,
@@ -80,12 +80,11 @@ def surface_points(
     mask = ndimage.binary_erosion(det.mask, iterations=1)
     if mask.sum() < 4:
         mask = det.mask
-    u, v, z = project(view, cloud.points)
     H, W = mask.shape
-    ui, vi = np.round(u).astype(np.int64), np.round(v).astype(np.int64)
-    ok = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
-    idx = np.flatnonzero(ok)
-    flat = vi[idx] * W + ui[idx]
+    idx, rows, cols, z_all = pixels(view, cloud.points, (H, W))
+    z = np.full(len(cloud), np.nan)
+    z[idx] = z_all
+    flat = rows * W + cols
     inside = mask.reshape(-1)[flat]
     idx, flat = idx[inside], flat[inside]
     if len(idx) == 0:
@@ -330,8 +329,7 @@ def fit_masks(
     ray /= np.linalg.norm(ray) or 1.0
     r0 = 0.5 * (size[0] + size[1])
     starts = [(centre + t * ray, r0) for t in FIT_STARTS]
-    fit = fit_visible_sphere(views, [(i, d.mask) for i, d, _ in used], depths, starts, size)
-    return fit
+    return fit_visible_sphere(views, [(i, d.mask) for i, d, _ in used], depths, starts, size)
 
 
 def _spatial_order(found: list[Located], spatial: tuple[tuple[int, int], ...]) -> list[Located]:

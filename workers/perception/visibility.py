@@ -20,7 +20,8 @@ from hyreach.state import CameraView
 from workers.perception.cloud import PointCloud
 from workers.perception.detection.regions import band_mask, to_hsv
 from workers.perception.detection.vocabulary import BANDS
-from workers.perception.fusion import project
+from workers.perception.fusion import pixels
+from workers.perception.grid_builder import zbuffer
 
 VISIBLE_TOLERANCE = 0.015  # m behind the nearest reconstructed depth at a pixel: still seen
 NEAR_WINDOW = 5  # px: the nearest depth is taken over this square (the cloud is sparse)
@@ -34,27 +35,22 @@ class ViewDepths:
     def __init__(self, views: list[CameraView], cloud: PointCloud) -> None:
         self.views, self.cloud = views, cloud
         self._near: dict[int, NDArray[np.float64]] = {}
-        self._bands: dict[tuple[int, str], NDArray[np.bool_]] = {}
-
-    def in_band(self, i: int, band: str) -> NDArray[np.bool_]:
-        if (i, band) not in self._bands:
-            self._bands[i, band] = band_mask(to_hsv(self.views[i].rgb), BANDS[band])
-        return self._bands[i, band]
+        self._bands: dict[tuple[int, str, int], NDArray[np.bool_]] = {}
 
     def near(self, i: int) -> NDArray[np.float64]:
         if i not in self._near:
-            view = self.views[i]
-            H, W = view.rgb.shape[:2]
-            u, v, z = project(view, self.cloud.points)
-            ui, vi = np.round(u), np.round(v)
-            ok = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
-            flat = (vi[ok] * W + ui[ok]).astype(np.int64)
-            nearest = np.full(H * W, np.inf)
-            np.minimum.at(nearest, flat, z[ok])
-            self._near[i] = ndimage.minimum_filter(
-                nearest.reshape(H, W), size=NEAR_WINDOW, mode="nearest"
-            )
+            buf = np.nan_to_num(zbuffer(self.views[i], self.cloud, 1), nan=np.inf)
+            self._near[i] = ndimage.minimum_filter(buf, size=NEAR_WINDOW, mode="nearest")
         return self._near[i]
+
+    def in_band(self, i: int, band: str, grow: int = 0) -> NDArray[np.bool_]:
+        """Pixels (H, W) of view i in colour `band`, grown by `grow` px."""
+        if (i, band, grow) not in self._bands:
+            mask = band_mask(to_hsv(self.views[i].rgb), BANDS[band])
+            if grow:
+                mask = ndimage.binary_dilation(mask, iterations=grow)
+            self._bands[i, band, grow] = mask
+        return self._bands[i, band, grow]
 
 
 def colour_votes(
@@ -69,22 +65,11 @@ def colour_votes(
     if len(points) == 0:
         return agree, disagree
     for i, view in enumerate(depths.views):
-        H, W = view.rgb.shape[:2]
-        u, v, z = project(view, points)
-        ui, vi = np.round(u), np.round(v)
-        ok = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
-        if not ok.any():
-            continue
-        idx = np.flatnonzero(ok)
-        r, c = vi[idx].astype(np.int64), ui[idx].astype(np.int64)
-        seen = z[idx] <= depths.near(i)[r, c] + VISIBLE_TOLERANCE
-        if not seen.any():
-            continue
+        idx, r, c, z = pixels(view, points, view.rgb.shape[:2])
+        seen = z <= depths.near(i)[r, c] + VISIBLE_TOLERANCE
         idx, r, c = idx[seen], r[seen], c[seen]
-        in_band = depths.in_band(i, band)
-        near_band = ndimage.binary_dilation(in_band, iterations=grow) if grow else in_band
-        agree[idx] += in_band[r, c]
-        disagree[idx] += ~near_band[r, c]
+        agree[idx] += depths.in_band(i, band)[r, c]
+        disagree[idx] += ~depths.in_band(i, band, grow)[r, c]
     return agree, disagree
 
 
