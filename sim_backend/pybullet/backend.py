@@ -1,11 +1,13 @@
 """The PyBullet emulation of the hybrid arm (headless, DIRECT mode).
 
-The rigid joints are position-controlled at their velocity limits. The soft segment is a chain of
-short links (see `sim_backend.pybullet.urdf`) whose joints carry a stiffening torsional spring,
-damping and the chambers' bending moment each physics step; gravity and contacts shape it, so
-it departs from the constant-curvature model just as hardware does. The robot-facing methods
-report only what a real arm would (sensed tip pose with noise, RGB frames with the camera pose
-derived from that sensor); the simulator's truth is on `truth`, for scoring only.
+The rigid joints are position-controlled, every joint's speed scaled so that all arrive
+together (a straight line in joint space, as `movej` moves a UR arm), the slowest at its limit.
+The soft segment is a chain of short links (see `sim_backend.pybullet.urdf`) whose joints carry
+a stiffening torsional spring, damping and the chambers' bending moment each physics step;
+gravity and contacts shape it, so it departs from the constant-curvature model just as hardware
+does. The robot-facing methods report only what a real arm would (sensed tip pose with noise,
+RGB frames with the camera pose derived from that sensor); the simulator's truth is on
+`truth`, for scoring only.
 """
 
 from __future__ import annotations
@@ -39,6 +41,19 @@ KPA = 1000.0  # Pa per kPa
 def default_cache_dir() -> Path:
     """Where generated URDF, meshes and textures are kept between runs."""
     return Path.home() / ".cache" / "hyreach"
+
+
+MIN_SPEED_SHARE = 0.02  # of a joint's velocity limit: the least it is allowed, so none stalls
+
+
+def synchronised_speeds(delta: Array, v_max: Array) -> Array:
+    """Per-joint speed caps (6,) rad/s for a move by `delta` (6,) rad that make every joint
+    arrive together, as a UR controller's `movej` does (the motion is a straight line in joint
+    space, what the planner checked), at the slowest joint's velocity limit `v_max` (6,)."""
+    duration = float(np.max(np.abs(delta) / v_max))
+    if duration <= 0.0:
+        return np.asarray(v_max, dtype=float).copy()
+    return np.maximum(np.abs(delta) / duration, MIN_SPEED_SHARE * v_max)
 
 
 class PyBulletArm:
@@ -218,8 +233,17 @@ class PyBulletArm:
         with self._lock:
             pb = self._require_reset()
             cfg = self.config
-            for j, q, spec in zip(
-                self._rigid_idx, clip.applied[:N_JOINTS], self.arm.rigid.joints, strict=True
+            q_now = np.array([pb.getJointState(self._arm_id, j)[0] for j in self._rigid_idx])
+            speeds = synchronised_speeds(
+                clip.applied[:N_JOINTS] - q_now,
+                np.array([spec.max_velocity for spec in self.arm.rigid.joints]),
+            )
+            for j, q, spec, v in zip(
+                self._rigid_idx,
+                clip.applied[:N_JOINTS],
+                self.arm.rigid.joints,
+                speeds,
+                strict=True,
             ):
                 pb.setJointMotorControl2(
                     self._arm_id,
@@ -227,7 +251,7 @@ class PyBulletArm:
                     pb.POSITION_CONTROL,
                     targetPosition=float(q),
                     force=spec.max_effort,
-                    maxVelocity=spec.max_velocity,
+                    maxVelocity=float(v),
                     positionGain=0.3,
                     velocityGain=1.0,
                 )
