@@ -1,6 +1,8 @@
 """Where unknown space stands in the way: when no goal configuration is feasible, the IK
 solutions that failed only because unknown voxels count as occupied for the rigid links say
-where a further view would help. The orchestrator aims next-best views there and replans."""
+where a further view would help: where it blocks the most of them (`unknown_hotspot`), or
+the few voxels that block the one nearest to feasible (`nearest_to_clear`). The orchestrator
+aims next-best views there and replans."""
 
 from __future__ import annotations
 
@@ -55,3 +57,15 @@ def unknown_hotspot(checker: FeasibilityChecker, configs: Array) -> Array | None
     votes = [np.unique(owner[row]).size for row in near]
     best = int(np.argmax(votes))
     return np.asarray(pts[near[best]].mean(axis=0), dtype=float)
+
+
+def nearest_to_clear(checker: FeasibilityChecker, configs: Array) -> Array | None:
+    """Where to look so that one configuration (B, 9) becomes feasible soonest: among those
+    whose rigid links only unknown voxels block, the one with the fewest blocked samples, and
+    the mean (3,) m of those samples; None when unknown space blocks none of them. (A view
+    that clears a few voxels frees that configuration; a vote over many spreads the views.)"""
+    per_config = unknown_blocked_samples(checker, configs)
+    if not per_config:
+        return None
+    fewest = min(per_config, key=len)
+    return np.asarray(fewest.mean(axis=0), dtype=float)

@@ -316,6 +316,27 @@ class FeasibilityChecker:
     def n_rigid_samples(self) -> int:
         return int(self._rigid_seg.shape[0])
 
+    def rigid_clearance(self, points: Array) -> Array:
+        """Clearance (M,) m of world points (M, 3) for the rigid links (unknown voxels count as
+        occupied): the field at the voxel holding each point, less half a voxel diagonal (a
+        lower bound on the distance to anything blocked); 0 outside the grid."""
+        return self._lookup(self._clearance, points, self.grid.voxel * np.sqrt(3) / 2)
+
+    def soft_clearance(self, points: Array) -> Array:
+        """The soft segment's field (M,) m at world points (M, 3): what its contact checks read
+        (unknown voxels counted as the checker counts them for the soft segment, the goal
+        objects carved), at the voxel holding each point; 0 outside the grid. A sample touches
+        where it is below the segment's radius and lies inside a blocked voxel where it is 0."""
+        return self._lookup(self._soft_clearance, points, 0.0)
+
+    def _lookup(self, field_mm: NDArray[np.uint8], points: Array, less: float) -> Array:
+        """`field_mm` at the voxels holding `points` (M, 3), in m, less `less` m (>= 0)."""
+        pts = np.atleast_2d(np.asarray(points, dtype=float))
+        idx, inside = self.grid.index(pts)
+        idx = np.clip(idx, 0, np.asarray(self.grid.shape) - 1)
+        mm = field_mm[idx[:, 0], idx[:, 1], idx[:, 2]].astype(float)
+        return np.where(inside, np.maximum(mm / 1000.0 - less, 0.0), 0.0)
+
     def rigid_samples(self, u: Array) -> tuple[Array, Array, NDArray[np.int64]]:
         """The rigid links' check spheres for configurations u (B, 9): centres (B, R, 3) m in
         the world frame, the clearance each needs (R,) m (capsule radius, half spacing, half a

@@ -6,22 +6,30 @@ redundancy; damped least squares converges to whichever posture is nearest its s
 foliage most postures put a rigid link in the leaves. So the search spreads over the
 redundancy: seeds drawn uniformly over the planning bounds and around the start, and IK aimed at
 tangents tilted inside the candidate's angle tolerance (a 0.6 rad cone moves the soft segment's
-base by ~10 cm: different wrist placements). Every solution kept is re-measured against the
-candidate itself (position and angle error) and passes the planner's checker.
+base by ~10 cm: different wrist placements), and posture seeds that place the soft segment's
+base, the mount and the wrist in free space and bend the segment from there to the goal
+(`workers.planning.postures`: in front of a board's hole, outside a plant's leaves). When the
+candidates' own directions have no feasible posture, the goal is taken as a region: the same
+stand-off from any other direction (`workers.planning.goal_region`). Every solution kept is
+re-measured against its goal (position and angle error) and passes the planner's checker.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hyreach.arm_description import N_JOINTS, ArmDescription
 from hyreach.backbone import tip_pose
 from hyreach.ik import solve_ik
 from hyreach.se3 import Array
-from workers.planning.blockers import unknown_hotspot
+from workers.planning.blockers import nearest_to_clear
 from workers.planning.checker import FeasibilityChecker
+from workers.planning.goal_region import region_goals
+from workers.planning.postures import posture_seeds
 from workers.planning.problem import GoalCandidate, PlannerSettings, PlanningError
 
 MAX_GOAL_CONFIGS = 6  # per candidate
@@ -91,7 +99,7 @@ def preferred_region(
     return (lo, hi) if np.all(lo <= hi) else None
 
 
-def in_region(u: Array, region: tuple[Array, Array] | None) -> Array:
+def in_region(u: Array, region: tuple[Array, Array] | None) -> NDArray[np.bool_]:
     """Whether each configuration (B, 9) lies in `region` (all true without one)."""
     if region is None:
         return np.ones(len(u), dtype=bool)
@@ -123,6 +131,57 @@ def _solve(
     return u[(pe <= cand.position_tolerance) & (ae <= cand.angle_tolerance)]
 
 
+def _search(
+    checker: FeasibilityChecker,
+    arm: ArmDescription,
+    cand: GoalCandidate,
+    seeds: Array,
+    start: Array,
+    lower: Array,
+    upper: Array,
+    tally: _Tally,
+    rng: np.random.Generator,
+) -> Array:
+    """Feasible IK solutions (F, 9) for one goal: half the random `seeds` aimed at its own
+    tangent, half (when there are >= 8) at tangents tilted inside its angle tolerance, and
+    posture seeds (`postures.posture_seeds`, half near the `start`) aimed at its own tangent;
+    `tally` counts what IK
+    gave and what the checker refused."""
+    n = len(seeds)
+    half = n // 2 if n >= 8 else n
+    u = _solve(arm, cand, seeds[:half], lower, upper, False, rng)
+    if half < n:
+        u = np.concatenate([u, _solve(arm, cand, seeds[half:], lower, upper, True, rng)])
+    posture = posture_seeds(
+        arm,
+        np.asarray(cand.position),
+        np.asarray(cand.approach),
+        n,
+        lower,
+        upper,
+        checker,
+        rng,
+        start,
+    )
+    if len(posture):
+        u = np.concatenate([u, _solve(arm, cand, posture, lower, upper, False, rng)])
+    tally.converged += len(u)
+    if not len(u):
+        return u
+    ok = checker.feasible(u)
+    if sum(map(len, tally.rejected)) < MAX_REJECTED_KEPT:
+        tally.rejected.append(u[~ok])
+    return u[ok]
+
+
+@dataclass
+class _Tally:
+    """What the goal search saw: IK solutions within tolerance, and some the checker refused."""
+
+    converged: int = 0
+    rejected: list[Array] = field(default_factory=list)
+
+
 def goal_configurations(
     checker: FeasibilityChecker,
     arm: ArmDescription,
@@ -134,24 +193,37 @@ def goal_configurations(
     rng: np.random.Generator,
 ) -> tuple[Array, Array]:
     """Feasible IK solutions (G, 9) for the candidates and the candidate index of each (G,),
-    per candidate those inside the preferred region (`goal_region`) first, then nearest the
-    start. Rounds of `ik_seeds` seeds go over the candidates still to search, best candidate
-    first: half the seeds aim IK at the candidate's own tangent, half (when `ik_seeds` >= 8)
-    at tangents tilted inside its angle tolerance; later rounds spread the seeds wider. A
-    candidate is done once it has solutions (inside the region, when one is preferred). The
-    search stops after a round that found any (with a region: any inside it, or any at all
-    from round 2 on), once `GOAL_CANDIDATES_USED` candidates are done, after `IK_ROUNDS`
-    rounds, or (from round 2 on) once IK has used `IK_TIME_SHARE` of the time budget. With no
-    solution at all, the `PlanningError` says where unknown space blocked the refused ones most
-    (`look_at`, from `blockers.unknown_hotspot`), when it did."""
+    per candidate those inside the preferred region (`goal_region`) first, then those whose
+    soft segment touches least (a touch deflects the real segment's tip), then nearest the
+    start. Rounds of `ik_seeds` random seeds and as many posture seeds go over the candidates
+    still to search, best candidate first (`_search`); later rounds spread the random seeds
+    wider. A candidate is done once it has solutions (inside the region, when one is
+    preferred). The rounds stop after one that found any (with a region: any inside it, or any
+    at all from round 2 on), once `GOAL_CANDIDATES_USED` candidates are done, after
+    `IK_ROUNDS` rounds, or (from round 2 on) once IK has used `IK_TIME_SHARE` of the time
+    budget. When they found nothing inside the region, the goal becomes a region: the same
+    stand-off from every other direction (`goal_region.region_goals`), searched once each until
+    `GOAL_CANDIDATES_USED` of them have solutions (owned by the candidate they came from). With
+    no solution at all, the `PlanningError` says which of "IK found nothing", "blocked by
+    unknown space" (some solutions are refused only for unknown voxels; `look_at` is where
+    they block the one nearest to feasible, from `blockers.nearest_to_clear`) and
+    "unreachable in the grid" it was."""
     found: dict[int, Array] = {}
-    rejected: list[Array] = []  # IK solutions the checker refused (up to MAX_REJECTED_KEPT)
+    tally = _Tally()
     t0 = time.perf_counter()
     n = settings.ik_seeds
     region = preferred_region(settings, lower, upper)
 
     def done(ci: int) -> bool:
         return ci in found and bool(in_region(found[ci], region).any())
+
+    def keep(ci: int, u: Array) -> None:
+        if ci in found:
+            u = np.concatenate([found[ci], u])
+        if len(u):
+            far = np.linalg.norm(u - start, axis=1)
+            touching = checker.counts(u)[1]  # soft samples in contact: each may deflect the tip
+            found[ci] = u[np.lexsort((far, touching, ~in_region(u, region)))][:MAX_GOAL_CONFIGS]
 
     for rnd in range(IK_ROUNDS):
         if rnd >= 2 and time.perf_counter() - t0 > IK_TIME_SHARE * settings.time_budget:
@@ -160,36 +232,52 @@ def goal_configurations(
             if done(ci) or sum(map(done, found)) >= GOAL_CANDIDATES_USED:
                 continue
             seeds = _seeds(rnd, n, start, lower, upper, region, rng)
-            half = n // 2 if n >= 8 else n
-            u = _solve(arm, cand, seeds[:half], lower, upper, False, rng)
-            if half < n:
-                u = np.concatenate([u, _solve(arm, cand, seeds[half:], lower, upper, True, rng)])
-            if len(u):
-                ok = checker.feasible(u)
-                if sum(map(len, rejected)) < MAX_REJECTED_KEPT:
-                    rejected.append(u[~ok])
-                u = u[ok]
-            if ci in found:
-                u = np.concatenate([found[ci], u])
-            if len(u):
-                far = np.linalg.norm(u - start, axis=1)
-                found[ci] = u[np.lexsort((far, ~in_region(u, region)))][:MAX_GOAL_CONFIGS]
+            keep(ci, _search(checker, arm, cand, seeds, start, lower, upper, tally, rng))
         if found and (region is None or rnd >= 2 or any(map(done, found))):
             break
+    if not any(map(done, found)):
+        extra, parent = region_goals(candidates)
+        by_goal: dict[int, Array] = {}
+        for gi, goal in enumerate(extra):
+            if sum(bool(in_region(u, region).any()) for u in by_goal.values()) >= (
+                GOAL_CANDIDATES_USED
+            ):
+                break
+            seeds = _seeds(1, n, start, lower, upper, region, rng)
+            u = _search(checker, arm, goal, seeds, start, lower, upper, tally, rng)
+            if len(u):
+                by_goal[gi] = u
+                keep(parent[gi], u)
     sols = [found[ci] for ci in sorted(found)]
     owner = [ci for ci in sorted(found) for _ in range(len(found[ci]))]
     if not sols or not owner:
-        spot = unknown_hotspot(checker, np.concatenate(rejected)) if rejected else None
-        where = (
-            ""
-            if spot is None
-            else "; unknown space blocks the rigid links most near "
+        raise _no_goal_error(checker, tally)
+    return np.concatenate(sols), np.asarray(owner)
+
+
+def _no_goal_error(checker: FeasibilityChecker, tally: _Tally) -> PlanningError:
+    """The `PlanningError` for a goal search that found no feasible configuration, naming its
+    cause (see `goal_configurations`)."""
+    refused = np.concatenate(tally.rejected) if tally.rejected else np.empty((0, 9))
+    spot = nearest_to_clear(checker, refused) if len(refused) else None
+    if tally.converged == 0:
+        cause = (
+            "IK found nothing: no arm configuration reaches the goal within its tolerances "
+            "(out of reach or outside the joint bounds)"
+        )
+    elif spot is not None:
+        cause = (
+            f"blocked by unknown space: of {tally.converged} IK solutions, some are refused "
+            "only for unobserved voxels, most near "
             f"({spot[0]:.2f}, {spot[1]:.2f}, {spot[2]:.2f}) m"
         )
-        raise PlanningError(
-            "no_goal_configuration",
-            "no feasible arm configuration reaches any goal "
-            f"candidate (out of reach, or only through obstacles){where}",
-            look_at=None if spot is None else (float(spot[0]), float(spot[1]), float(spot[2])),
+    else:
+        cause = (
+            f"unreachable in the grid: all {tally.converged} IK solutions put a rigid link in "
+            "occupied space or the soft segment into more contact than tau allows"
         )
-    return np.concatenate(sols), np.asarray(owner)
+    return PlanningError(
+        "no_goal_configuration",
+        f"no feasible arm configuration reaches any goal candidate ({cause})",
+        look_at=None if spot is None else (float(spot[0]), float(spot[1]), float(spot[2])),
+    )

@@ -5,6 +5,7 @@ waypoints for the controller."""
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from workers.planning.checker import FeasibilityChecker
 from workers.planning.edges import path_cost
 from workers.planning.goal_search import goal_configurations
 from workers.planning.problem import GoalCandidate, Plan, PlannerSettings, PlanningError
-from workers.planning.rrt_star import RRTStar
+from workers.planning.rrt_star import RRTStar, SearchResult
 from workers.planning.shortcut import densify, shortcut
 
 __all__ = ["goal_configurations", "make_checker", "plan_path", "planning_bounds", "target_balls"]
@@ -123,6 +124,29 @@ def metric_weights(arm: ArmDescription, settings: PlannerSettings) -> Array:
     return np.r_[np.ones(N_JOINTS), np.full(3, settings.pressure_weight)]
 
 
+def _search(
+    checker: FeasibilityChecker,
+    s: PlannerSettings,
+    lower: Array,
+    upper: Array,
+    w: Array,
+    start: Array,
+    goals: Array,
+    deadline: float,
+) -> SearchResult:
+    """RRT* to the goal configurations (G, 9), those whose soft segment touches nothing first:
+    a touch the planner allows (tau) still deflects the real segment, so its tip ends off the
+    plan. When some goals touch and some do not, the untouched ones get half the time left; on
+    failure the search runs again to all of them."""
+    clear = checker.counts(goals)[1] == 0
+    if clear.any() and not clear.all():
+        half = time.perf_counter() + (deadline - time.perf_counter()) / 2
+        first = RRTStar(checker, s, lower, upper, w).search(start, goals[clear], half)
+        if first.path is not None:
+            return replace(first, goal_index=int(np.flatnonzero(clear)[first.goal_index]))
+    return RRTStar(checker, s, lower, upper, w).search(start, goals, deadline)
+
+
 def plan_path(
     grid: OccupancyGrid,
     arm: ArmDescription,
@@ -155,7 +179,7 @@ def plan_path(
         )
     goals, owner = goal_configurations(checker, arm, start, candidates, lower, upper, s, rng)
     t_ik = time.perf_counter()
-    result = RRTStar(checker, s, lower, upper, w).search(start, goals, deadline)
+    result = _search(checker, s, lower, upper, w, start, goals, deadline)
     t_search = time.perf_counter()
     if result.path is None:
         raise PlanningError(

@@ -38,7 +38,7 @@ def test_a_goal_blocked_by_unknown_space_fails_saying_where_to_look():
         plan_path(_grid(UNKNOWN), DEFAULT_ARM, HOME, [GOAL], s)
     assert err.value.reason == "no_goal_configuration"
     assert err.value.look_at is not None and _in_slab(np.asarray(err.value.look_at))
-    assert "unknown space blocks" in str(err.value)
+    assert "blocked by unknown space" in str(err.value)
 
 
 def test_a_goal_blocked_by_seen_obstacles_gives_nowhere_to_look():

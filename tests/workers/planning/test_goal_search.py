@@ -9,8 +9,11 @@ from hypothesis import strategies as st
 
 from hyreach import DEFAULT_ARM
 from hyreach.approach import approach_candidates
+from hyreach.backbone import tip_pose
+from hyreach.occupancy import OccupancyGrid
 from hyreach.scene.schema import Box, Sphere
 from sim_backend.ground_truth_grid import voxelise
+from workers.planning.goal_region import region_goals
 from workers.planning.goal_search import candidate_errors, goal_configurations, tilted
 from workers.planning.planner import make_checker, plan_path, planning_bounds, target_balls
 from workers.planning.problem import HOME, GoalCandidate, PlannerSettings, PlanningError
@@ -55,9 +58,12 @@ def test_every_goal_configuration_is_feasible_and_within_tolerance(
     assert len(goals) == len(owner) > 0
     assert checker.feasible(goals).all()
     assert np.all(goals >= lower - 1e-9) and np.all(goals <= upper + 1e-9)
+    extra, parent = region_goals(cands)
     for u, ci in zip(goals, owner, strict=True):
-        pe, ae = candidate_errors(DEFAULT_ARM, u[None], cands[ci])
-        assert pe[0] <= pos_tol + 1e-9 and ae[0] <= angle_tol + 1e-9
+        # its candidate, or a goal of the region around the candidate's object
+        options = [cands[ci]] + [g for g, p in zip(extra, parent, strict=True) if p == ci]
+        errs = [candidate_errors(DEFAULT_ARM, u[None], g) for g in options]
+        assert any(pe[0] <= pos_tol + 1e-9 and ae[0] <= angle_tol + 1e-9 for pe, ae in errs)
 
 
 @settings(max_examples=50, deadline=None)
@@ -123,3 +129,58 @@ def test_a_reversed_goal_region_is_refused():
     PlannerSettings(goal_region=(lo, hi))
     with pytest.raises(ValueError, match="goal_region"):
         PlannerSettings(goal_region=(hi, lo))
+
+
+def test_a_goal_whose_own_directions_are_blocked_is_reached_from_another():
+    """A wall of leaves right in front of the apple blocks the one candidate's approach for the
+    wrist; the region search finds a goal configuration from another direction, at the same
+    stand-off, and the failure cause is named when even that is impossible."""
+    wall = Box(name="wall", position=(0.64, 0.02, 0.16), size=(0.01, 0.3, 0.3))
+    grid = voxelise([TABLE, APPLE, wall])
+    c = np.asarray(APPLE.position)
+    a = np.array([1.0, 0.0, 0.0])  # straight through the wall
+    cand = GoalCandidate(
+        position=tuple(c - a * (APPLE.radius + 0.01)),
+        approach=tuple(a),
+        target=tuple(c),
+        target_radius=APPLE.radius,
+    )
+    start = np.asarray(HOME, float)
+    s = PlannerSettings()
+    checker = make_checker(grid, DEFAULT_ARM, s, target_balls([cand], s.carve_margin))
+    lower, upper = planning_bounds(DEFAULT_ARM, start, s)
+    goals, owner = goal_configurations(
+        checker, DEFAULT_ARM, start, [cand], lower, upper, s, np.random.default_rng(1)
+    )
+    assert checker.feasible(goals).all() and set(owner.tolist()) == {0}
+    tips = tip_pose(goals, DEFAULT_ARM)
+    gap = np.linalg.norm(tips[:, :3, 3] - c, axis=1) - APPLE.radius
+    assert np.all(np.abs(gap - 0.01) <= cand.position_tolerance + 1e-6)
+    assert np.all(tips[:, 0, 2] < 0.9)  # not along the blocked direction
+
+
+def test_the_failure_names_its_cause():
+    start = np.asarray(HOME, float)
+    s = PlannerSettings()
+    bounds = planning_bounds(DEFAULT_ARM, start, s)
+    far = GoalCandidate(position=(1.15, 0.6, 0.95), approach=(1.0, 0.0, 0.0))  # 1.5 m away
+    with pytest.raises(PlanningError, match="IK found nothing"):
+        goal_configurations(
+            make_checker(GRID, DEFAULT_ARM, s), DEFAULT_ARM, start, [far], *bounds, s,
+            np.random.default_rng(0),
+        )  # fmt: skip
+    unseen = voxelise([TABLE, APPLE]).states.copy()
+    unseen[unseen == 1] = 0  # nothing observed: every rigid link is in unknown space
+    blind = OccupancyGrid(unseen, GRID.origin, GRID.voxel)
+    cands = approach_candidates(GRID, np.asarray(APPLE.position), APPLE.radius, standoff=0.01)
+    with pytest.raises(PlanningError, match="blocked by unknown space") as err:
+        goal_configurations(
+            make_checker(blind, DEFAULT_ARM, s),
+            DEFAULT_ARM,
+            start,
+            cands,
+            *bounds,
+            s,
+            np.random.default_rng(0),
+        )
+    assert err.value.look_at is not None
