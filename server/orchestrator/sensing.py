@@ -8,13 +8,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hyreach.arm_description import DEFAULT_ARM
 from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
-from hyreach.state import CameraView
+from hyreach.state import CameraView, JointState
 from server.orchestrator.context import PERCEPTION, ArmLink, JobContext, ReachFailedError
 from server.orchestrator.pictures import png
 from server.schemas import JobState
 from workers.perception.cloud import PointCloud
+from workers.perception.exploration import ExplorationSettings
 from workers.perception.messages import (
     MAX_VIEWS,
     DetectionReply,
@@ -25,6 +27,7 @@ from workers.perception.messages import (
     encode_reconstruct_request,
     encode_viewpoints_request,
 )
+from workers.perception.safe_moves import SafeMoves, transit
 
 
 @dataclass
@@ -47,7 +50,10 @@ async def explore(
     hint: tuple[float, float, float] | None = None,
 ) -> None:
     """EXPLORING: ask perception for `count` viewpoints (next-best views once a grid exists),
-    visit each, capture, and return to home."""
+    visit each, capture, and return to home. Every move goes the way perception checked it
+    (`transit`: through steps along the straight joint-space line where the direct move is not
+    clear of the grid and the table under the arm), never the arm's own way between far
+    configurations."""
     ctx.enter(JobState.EXPLORING, round=round_)
     count = min(count, MAX_VIEWS - len(scene.views))
     if count <= 0:
@@ -65,8 +71,14 @@ async def explore(
         )
     ctx.emit("viewpoints", count=len(acts), coverage=rep.coverage, next_best=scene.grid is not None)
     with ctx.timed("exploring"):
+        safe = SafeMoves(scene.grid, DEFAULT_ARM, ExplorationSettings().mount_z)
+        joints: JointState = await arm.run("joint_state")
+        here = np.r_[joints.positions, joints.pressures]
         for u in acts[:count]:
+            for way in transit(here, u, safe)[:-1]:
+                await arm.run("actuate", way)
             report = await arm.run("actuate", np.asarray(u, float))
+            here = np.asarray(report.applied, float)
             view: CameraView = await arm.run("capture")
             index = len(scene.views)
             scene.views.append(view)
@@ -81,7 +93,8 @@ async def explore(
                 settled=report.settled,
                 artifact=f"/reach/{ctx.job_id}/artifacts/{name}",
             )
-        await arm.run("actuate", scene.home)
+        for way in transit(here, scene.home, safe):
+            await arm.run("actuate", way)
 
 
 async def reconstruct(ctx: JobContext, scene: Scene) -> None:

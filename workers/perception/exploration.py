@@ -17,9 +17,11 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from hyreach.arm_description import N_JOINTS, ArmDescription
-from hyreach.backbone import backbone_points, tip_pose
+from hyreach.backbone import tip_pose
 from hyreach.occupancy import OCCUPIED, UNKNOWN, OccupancyGrid
 from hyreach.se3 import Array
+from workers.perception.safe_moves import SAFE_MARGIN as SAFE_MARGIN  # re-exported
+from workers.perception.safe_moves import SafeMoves
 
 
 class ExplorationSettings(BaseModel):
@@ -100,7 +102,10 @@ def initial_viewpoints(
     the home camera, across its view direction, all looking at the fixation point, home first;
     then a row of `up_columns` across the home camera looking `look_up` m above it, so what rises
     above the first views' upper image edge (a board, a branch) is seen before anything moves
-    there."""
+    there. The arm visits them in order and returns home: each view, the move to it from the
+    one before and the last view's move home keep the arm clear of the surface it stands on
+    (`SafeMoves`, no obstacle known yet; the home region is kept clear by the operator), and a
+    view no IK solution reaches so is left out."""
     s = settings or ExplorationSettings()
     home = np.asarray(home, dtype=float)
     T0 = camera_of(home, arm)[0]
@@ -113,20 +118,65 @@ def initial_viewpoints(
     ys = (np.arange(s.rows) - (s.rows - 1) / 2) * s.spacing
     offsets = [(x, y) for y in ys for x in xs]
     offsets.sort(key=lambda o: o[0] ** 2 + o[1] ** 2)
-    out = [home]
-    for x, y in offsets:
-        p = c0 + across * x + up * y
-        if np.linalg.norm(p - c0) < 1e-6:
-            continue
-        u, res = look_ik(out[-1], p, fix, arm)
-        if res < 0.01 and _in_region(u, home, arm, s):
-            out.append(u)
+    targets = [(c0 + across * x + up * y, fix) for x, y in offsets if np.hypot(x, y) >= 1e-6]
     above = fix + np.array([0.0, 0.0, s.look_up])
-    for x in (np.arange(s.up_columns) - (s.up_columns - 1) / 2) * s.spacing:
-        u, res = look_ik(out[-1], c0 + across * x, above, arm)
-        if res < 0.01 and _in_region(u, home, arm, s):
+    targets += [
+        (c0 + across * x, above)
+        for x in (np.arange(s.up_columns) - (s.up_columns - 1) / 2) * s.spacing
+    ]
+    safe = SafeMoves(None, arm, s.mount_z)
+    out = [home]
+    for position, look in targets:
+        u = safe_look(out[-1], home, position, look, arm, s, safe)
+        if u is not None:
             out.append(u)
+    while len(out) > 1 and not safe.move(out[-1], home):
+        out.pop()  # (safe.move(u, home) is checked for the last one; this is a backstop)
     return np.array(out)
+
+
+IK_SEEDS = 6  # perturbed home configurations tried when the nearer seeds give no safe view
+IK_SEED_SPREAD = 0.5  # rad: their spread per joint
+
+
+def safe_look(
+    here: Array,
+    home: Array,
+    position: Array,
+    look_at: Array,
+    arm: ArmDescription,
+    s: ExplorationSettings,
+    safe: SafeMoves,
+) -> Array | None:
+    """Actuations (9,) putting the camera at `position` (3,) m looking at `look_at` (3,) m, in
+    the home region, clear (`safe.pose`), reached clear from `here` (9,) and clear on the way
+    back to `home` (9,): IK from `here`; failing that, the solution with the least joint travel
+    from `here` of IK from `home` and from `IK_SEEDS` perturbations of it (deterministic); None
+    when none is."""
+    here, home = np.asarray(here, dtype=float), np.asarray(home, dtype=float)
+
+    def ok(u: Array, res: float) -> bool:
+        return (
+            res < 0.01
+            and _in_region(u, home, arm, s)
+            and safe.pose(u)
+            and safe.move(here, u)
+            and safe.move(u, home)
+        )
+
+    u, res = look_ik(here, position, look_at, arm)
+    if ok(u, res):
+        return u
+    rng = np.random.default_rng(0)
+    found = []
+    for k in range(1 + IK_SEEDS):
+        seed = home.copy()
+        if k:
+            seed[:N_JOINTS] += rng.normal(0.0, IK_SEED_SPREAD, N_JOINTS)
+        u, res = look_ik(seed, position, look_at, arm)
+        if ok(u, res):
+            found.append((float(np.max(np.abs(u - here)[:N_JOINTS])), k, u))
+    return min(found, key=lambda f: f[:2])[2] if found else None
 
 
 def _in_region(u: Array, home: Array, arm: ArmDescription, s: ExplorationSettings) -> bool:
@@ -265,7 +315,7 @@ def next_best_views(
     seen_cams = camera_of(visited, arm)[:, :3, 3] if len(visited) else np.zeros((0, 3))
     K = arm.camera.K
     size = (arm.camera.width, arm.camera.height)
-    safe = _SafeMoves(grid, arm, s.mount_z)
+    safe = SafeMoves(grid, arm, s.mount_z)
     # looking for a goal no view found: occluded space counts more than space no view covered,
     # and half the candidates look at an occluded voxel they have a clear line to (through a
     # gap: a hole in a board, between leaves)
@@ -340,48 +390,6 @@ def next_best_views(
         ]
         pool, sight = [pool[i] for i in keep], sight[keep]
     return (np.array(chosen) if chosen else np.zeros((0, 9))), gains
-
-
-SAFE_MARGIN = 0.02  # m: exploring keeps the arm this far from anything seen occupied
-SAFE_STEP = 0.005  # m: no point of the arm moves farther between two checked configurations
-
-
-class _SafeMoves:
-    """Whether a viewpoint, and the straight actuation-space move to it, keeps the whole arm
-    (its backbone samples, each with its link's radius plus half the gap to the next sample)
-    `SAFE_MARGIN` m clear of the occupied voxels of `grid` and above the surface the arm stands
-    on (`mount_z`, where the cameras may not have seen it: the table under the arm; the base
-    column stands on it), checked every `SAFE_STEP` m of motion (a bound: a joint moves no
-    point farther than the arm's length per radian, a chamber bends the tip by at most twice
-    the segment's length over its pressure range)."""
-
-    def __init__(self, grid: OccupancyGrid, arm: ArmDescription, mount_z: float = 0.0) -> None:
-        self.grid, self.arm, self.mount_z = grid, arm, mount_z
-        self.clearance = grid.clearance("free")
-        length = float(np.abs(arm.dh[:, :2]).sum() + arm.rigid.mount_length + arm.soft.length)
-        per_kpa = 2.0 * arm.soft.length / arm.soft.pressure_max
-        self.per_unit = np.r_[np.full(N_JOINTS, length), np.full(3, per_kpa)]
-
-    def _clear(self, u: Array) -> NDArray[np.bool_]:
-        bb = backbone_points(np.atleast_2d(u), self.arm)
-        gap = np.linalg.norm(np.diff(bb.points, axis=1), axis=-1)  # (B, N - 1)
-        half = 0.5 * np.maximum(np.pad(gap, ((0, 0), (0, 1))), np.pad(gap, ((0, 0), (1, 0))))
-        need = bb.radii[None] + half + SAFE_MARGIN
-        idx, inside = self.grid.index(bb.points)
-        idx = np.clip(idx, 0, np.asarray(self.grid.shape) - 1)
-        c = self.clearance[idx[..., 0], idx[..., 1], idx[..., 2]]
-        column = np.hypot(bb.points[..., 0], bb.points[..., 1]) < 1e-3  # the base, on the mount
-        above = column | (bb.points[..., 2] - self.mount_z >= need)
-        return np.all((~inside | (c >= need)) & above, axis=1)
-
-    def pose(self, u: Array) -> bool:
-        return bool(self._clear(np.asarray(u, dtype=float)[None])[0])
-
-    def move(self, a: Array, b: Array) -> bool:
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        reach = float(np.max(np.abs(b - a) * self.per_unit))
-        t = np.linspace(0.0, 1.0, max(2, int(np.ceil(reach / SAFE_STEP)) + 1))[:, None]
-        return bool(self._clear(a + t * (b - a)).all())
 
 
 def target_sight(grid: OccupancyGrid, camera: Array, target: Array, radius: float = 0.03) -> float:

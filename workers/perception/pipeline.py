@@ -26,6 +26,7 @@ from workers.perception.goal import find_goal
 from workers.perception.grid_builder import GridSettings, build_grid
 from workers.perception.messages import DetectionReply
 from workers.perception.reconstructor import Reconstructor, StereoReconstructor
+from workers.perception.safe_moves import SafeMoves, transit
 
 
 @dataclass
@@ -42,14 +43,28 @@ class PerceptionRun:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def capture_at(arm: ArmBackend, actuations: Array) -> tuple[list[CameraView], list[Array]]:
-    """Move through viewpoints (M, 9) and capture one view at each; the applied actuations."""
+def capture_at(
+    arm: ArmBackend, actuations: Array, safe: SafeMoves | None = None
+) -> tuple[list[CameraView], list[Array]]:
+    """Move through viewpoints (M, 9) and capture one view at each; the applied actuations.
+    Each move goes the way exploration checked it (`transit` with `safe`, default: clear of
+    the table under the arm, no obstacle known)."""
+    safe = safe or SafeMoves(None, arm.arm)
     views, applied = [], []
     for u in actuations:
+        move_to(arm, u, safe)
         report = arm.actuate(np.asarray(u, dtype=float))
         applied.append(report.applied)
         views.append(arm.capture())
     return views, applied
+
+
+def move_to(arm: ArmBackend, u: Array, safe: SafeMoves) -> None:
+    """Move the arm from where it is to just before `u` (9,) through `transit`'s steps (the
+    caller commands `u` itself)."""
+    js = arm.joint_state()
+    for way in transit(np.r_[js.positions, js.pressures], u, safe)[:-1]:
+        arm.actuate(way)
 
 
 def perceive(
@@ -70,7 +85,10 @@ def perceive(
     recon = reconstructor or StereoReconstructor()
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    views, applied = capture_at(arm, initial_viewpoints(home, arm.arm, exploration))
+    mount_z = (exploration or ExplorationSettings()).mount_z
+    views, applied = capture_at(
+        arm, initial_viewpoints(home, arm.arm, exploration), SafeMoves(None, arm.arm, mount_z)
+    )
     timings["explore_s"] = time.perf_counter() - t0
     rounds = 0
     found: tuple[DetectionReply, PointCloud, OccupancyGrid, list[list[Detection2D]]] | None = None
@@ -101,12 +119,13 @@ def perceive(
         )
         if len(more) == 0:
             break
-        new_views, new_applied = capture_at(arm, more)
+        new_views, new_applied = capture_at(arm, more, SafeMoves(grid, arm.arm, mount_z))
         views += new_views
         applied += new_applied
         timings["explore_s"] += time.perf_counter() - t5
     if not reply.found and found is not None:
         reply, cloud, grid, per_view = found
+    move_to(arm, home, SafeMoves(grid, arm.arm, mount_z))
     arm.actuate(np.asarray(home, dtype=float))
     timings["total_s"] = time.perf_counter() - t0
     return PerceptionRun(views, np.array(applied), cloud, grid, reply, per_view, rounds, timings)

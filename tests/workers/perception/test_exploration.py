@@ -19,6 +19,7 @@ from workers.perception.exploration import (
     next_best_views,
     occlusion_weight,
 )
+from workers.perception.safe_moves import MAX_LEGS, SafeMoves, joint_paths, transit
 
 HOME = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0, 0, 0, 0])
 ARM = DEFAULT_ARM
@@ -44,17 +45,26 @@ def test_initial_views_stay_in_the_home_region_and_some_look_above_the_scene():
 
 
 def _grid_with_a_wall() -> OccupancyGrid:
-    """Free space around home, unknown beyond x = 0.75, and an occupied wall 20 cm to the side of
-    the home camera's line of sight, where views swinging sideways would put the arm."""
+    """Free space around home, unknown beyond x = 0.75, and an occupied wall 36 cm to the side of
+    the home camera's line of sight, where views swinging sideways would put the arm (and the
+    soft segment's reach)."""
     grid = OccupancyGrid.empty(
         np.array([-0.45, -0.65, -0.04]), np.array([1.2, 0.65, 1.0]), 0.01, FREE
     )
     c = grid.centers(np.argwhere(np.ones(grid.shape, bool))).reshape(*grid.shape, 3)
     grid.states[c[..., 0] > 0.75] = UNKNOWN
     cam = camera_of(HOME, ARM)[0, :3, 3]
-    wall = (np.abs(c[..., 1] - (cam[1] - 0.2)) < 0.01) & (c[..., 0] > cam[0] - 0.15)
+    wall = (np.abs(c[..., 1] - (cam[1] - 0.36)) < 0.01) & (c[..., 0] > cam[0] - 0.15)
     grid.states[wall & (c[..., 0] < 0.75) & (c[..., 2] > 0.0)] = OCCUPIED
     return grid
+
+
+def _legs(a: np.ndarray, b: np.ndarray, safe: SafeMoves) -> list[np.ndarray]:
+    """Configurations along both ways (straight, each joint at its limit) of every step of the
+    route from a to b."""
+    ways = safe.route(a, b)
+    assert ways is not None
+    return [joint_paths(p, q, ARM, 40) for p, q in itertools.pairwise([a, *ways])]
 
 
 def test_next_best_views_keep_the_arm_clear_of_everything_seen():
@@ -64,16 +74,22 @@ def test_next_best_views_keep_the_arm_clear_of_everything_seen():
     assert len(views) > 0 and gains[0] > 0
     occ = grid.centers(np.argwhere(grid.states == OCCUPIED))
     tree = cKDTree(occ)
+    safe = SafeMoves(grid, ARM)
+    n_rigid = ARM.backbone.n_rigid
     path = [start, *views, HOME]  # from where the arm is, through the views, back home
     for a, b in itertools.pairwise(path):
-        moves = a + np.linspace(0, 1, 40)[:, None] * (b - a)
-        bb = backbone_points(moves, ARM)
-        d, _ = tree.query(bb.points.reshape(-1, 3))
-        clearance = d.reshape(len(moves), -1) - grid.voxel * np.sqrt(3) / 2
-        assert np.all(clearance >= bb.radii[None] + SAFE_MARGIN - 0.005)
-        # and above the table the arm stands on (z = 0), which this grid never saw
-        column = np.hypot(bb.points[..., 0], bb.points[..., 1]) < 1e-3
-        assert np.all(column | (bb.points[..., 2] >= bb.radii[None] + SAFE_MARGIN - 0.005))
+        for moves in _legs(a, b, safe):
+            bb = backbone_points(moves, ARM)
+            pts, radii = bb.points[:, :n_rigid], bb.radii[:n_rigid]
+            d, _ = tree.query(pts.reshape(-1, 3))
+            clearance = d.reshape(len(moves), -1) - grid.voxel * np.sqrt(3) / 2
+            assert np.all(clearance >= radii[None] + SAFE_MARGIN - 0.005)
+            # however the soft segment swings, it stays within its length of its base
+            assert np.all(clearance[:, -1] >= ARM.soft.length + SAFE_MARGIN)
+            # and above the table the arm stands on (z = 0), which this grid never saw
+            column = np.hypot(pts[..., 0], pts[..., 1]) < 1e-3
+            assert np.all(column | (pts[..., 2] >= radii[None] + SAFE_MARGIN - 0.005))
+            assert np.all(pts[:, -1, 2] >= ARM.soft.length + SAFE_MARGIN)
 
 
 def _board_with_a_hole() -> OccupancyGrid:
@@ -123,3 +139,50 @@ def test_a_goal_search_looks_through_the_hole():
     hit = c + t[:, None] * d
     through = (t > 0) & (np.abs(hit[:, 1]) < 0.06) & (np.abs(hit[:, 2] - 0.30) < 0.06)
     assert through.any()
+
+
+# two initial views (the grid's corner and the first looking above the scene): the straight move
+# between them keeps the arm high, but driving each joint at its own limit (the simulator's
+# controllers) turns the shoulder first and then the wrist, through the table
+CORNER = np.array([2.305, -1.925, 1.933, -2.09, -0.781, 0.176, 0, 0, 0])
+LOOK_UP = np.array([3.069, -0.985, 2.465, -5.008, -1.677, 0.0, 0, 0, 0])
+
+
+def test_a_move_is_checked_both_ways_the_joints_may_go():
+    ways = joint_paths(CORNER, LOOK_UP, ARM, 50)
+    assert np.allclose(ways[0], CORNER) and np.allclose(ways[-1], LOOK_UP)
+    own = ways[50:, :6]
+    assert np.all(np.diff(own, axis=0) * np.sign(LOOK_UP[:6] - CORNER[:6]) >= -1e-12)  # monotone
+    low = backbone_points(ways, ARM).points[:, ARM.backbone.n_rigid :, 2].min(axis=1)
+    assert low[:50].min() > 0.2 and low[50:].min() < 0.0  # the line is high, the other is not
+    safe = SafeMoves(None, ARM)
+    assert not safe.leg(CORNER, LOOK_UP)
+    route = safe.route(CORNER, LOOK_UP)  # steps along the line, each clear both ways
+    assert route is not None and len(route) > 1 and np.allclose(route[-1], LOOK_UP)
+    assert all(safe.leg(a, b) for a, b in itertools.pairwise([CORNER, *route]))
+    assert safe.move(CORNER, LOOK_UP)
+
+
+def test_initial_views_keep_the_soft_segments_reach_above_the_table():
+    """However the soft segment swings on the way (it strays by up to its arc length), the
+    initial tour (home, the views, home) keeps it and the rigid links off the table."""
+    views = initial_viewpoints(HOME, ARM)
+    assert len(views) == 16  # none was lost to the check
+    safe = SafeMoves(None, ARM)
+    n_rigid = ARM.backbone.n_rigid
+    for a, b in itertools.pairwise([*views, HOME]):
+        for moves in _legs(a, b, safe):
+            pts = backbone_points(moves, ARM).points[:, :n_rigid]
+            assert np.all(pts[:, -1, 2] >= ARM.soft.length + ARM.soft.radius + SAFE_MARGIN)
+            assert np.all(pts[:, 1:, 2] > SAFE_MARGIN)
+
+
+def test_transit_follows_the_line_where_no_checked_way_is_known():
+    wall = _grid_with_a_wall()
+    safe = SafeMoves(wall, ARM)
+    far = HOME.copy()
+    far[0] -= 1.2  # swings the arm into the wall
+    assert safe.route(HOME, far) is None
+    ways = transit(HOME, far, safe)
+    assert len(ways) == MAX_LEGS and np.allclose(ways[-1], far)
+    assert np.abs(np.diff(np.vstack([HOME, ways]), axis=0)).max() <= 1.2 / MAX_LEGS + 1e-12
