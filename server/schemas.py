@@ -43,6 +43,16 @@ class ReachOptions(BaseModel):
     method: Literal["ours", "no-shape", "rigid-only"] = "ours"
     tau: Int = Field(6, ge=0, le=50, description="soft backbone samples allowed in contact")
     time_budget: float = Field(4.0, gt=0, le=120, description="planning budget per attempt, s")
+    # constraints before the integral coercion, so the JSON schema says minimum / maximum
+    plan_iterations: (
+        Annotated[int, Field(ge=100, le=200_000), BeforeValidator(_integral)] | None
+    ) = Field(
+        None,
+        description="bound each planning attempt by this many RRT* iterations (times the "
+        "attempt number) instead of by time_budget (then 120 s, a safety net only): the plan "
+        "no longer depends on how loaded the machine is, so a run reproduces; evaluation "
+        "runs set it",
+    )
     views: Int = Field(16, ge=1, le=24, description="initial exploration viewpoints")
     extra_views: Int = Field(6, ge=1, le=24, description="next-best views per extra round")
     explore_rounds: Int = Field(2, ge=0, le=5, description="extra rounds when not found")
@@ -55,10 +65,17 @@ class ReachOptions(BaseModel):
     )
     plan_attempts: Int = Field(3, ge=1, le=8, description="planning attempts (replans)")
     approach: Literal["touch", "standoff"] = Field(
-        "touch",
-        description="the goal poses planned first: 'touch' (4 mm into the estimated surface: "
-        "the soft tip touches the object) or 'standoff' (1 cm off it, no contact); the other "
-        "set is the fallback",
+        "standoff",
+        description="the goal poses planned first: 'standoff' (1 cm off the estimated "
+        "surface, then the guarded approach) or 'touch' (4 mm into it: the plan itself ends "
+        "touching); the other set is the fallback",
+    )
+    guarded_approach_m: float = Field(
+        0.02,
+        ge=0,
+        le=0.05,
+        description="after a stand-off goal, advance the tip up to this far (m) along the "
+        "approach direction, stopping where the pose sensor shows it stalls (contact); 0: off",
     )
     feedforward: bool = Field(
         True,
@@ -163,6 +180,7 @@ EventType = Literal[
     "look_again",
     "waypoint",
     "execution",
+    "final_check",
     "worker_failover",
     "artifact",
     "score",

@@ -17,9 +17,23 @@ from bench.eval.trials import METHODS, TrialSpec, trial_plan
 from hyreach.errors import HyReachError
 from server.schemas import ReachOptions
 
+PLAN_ITERATIONS = 4000  # per planning attempt in evaluation runs (times the attempt number)
+
 
 def _csv(text: str) -> list[str]:
     return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def _seeds(text: str) -> list[int]:
+    """Scene seeds from "1000-1007" or "1000,1003,1010" (ranges inclusive)."""
+    out: list[int] = []
+    for part in _csv(text):
+        lo, sep, hi = part.partition("-")
+        try:
+            out += list(range(int(lo), int(hi) + 1)) if sep else [int(lo)]
+        except ValueError:
+            raise HyReachError(f"--scene-seeds {part!r}: expected N or N-M") from None
+    return out
 
 
 def _options(pairs: list[str]) -> dict[str, Any]:
@@ -79,9 +93,14 @@ def run_eval(args: argparse.Namespace) -> list[TrialRecord]:
             )
     taus = [int(t) for t in _csv(args.taus)] if args.taus else []
     options = _options(args.option or [])
+    if (
+        getattr(args, "plan_iterations", PLAN_ITERATIONS) > 0
+    ):  # budgets in iterations: the run reproduces under any load
+        options.setdefault("plan_iterations", getattr(args, "plan_iterations", PLAN_ITERATIONS))
     out = Path(args.out)
     log = TrialLog(out)
-    plan = trial_plan(scenes, methods, args.trials, args.seed, taus)
+    seeds = _seeds(args.scene_seeds) if getattr(args, "scene_seeds", "") else None
+    plan = trial_plan(scenes, methods, args.trials, args.seed, taus, seeds)
     done = {r.key for r in log.load() if not (args.retry_not_run and r.status == "not_run")}
     todo = [s for s in plan if s.key not in done]
     console = Console(stderr=True)
@@ -158,6 +177,11 @@ def add_parsers(sub: Any) -> None:
     e.add_argument("--methods", default="ours", help=f"comma-separated of {','.join(METHODS)}")
     e.add_argument("--trials", type=int, default=11, help="trials per scene and method")
     e.add_argument("--seed", type=int, default=0, help="run seed (scene seeds, goal phrases)")
+    e.add_argument(
+        "--scene-seeds",
+        default="",
+        help="scene seeds, e.g. 1000-1007 (development): trial t uses the t-th; overrides --trials",
+    )
     e.add_argument("--out", default="out/eval/run", help="trials.jsonl, tables, plots, pictures")
     e.add_argument("--workers", type=int, default=1, help="simulated arms run in parallel")
     e.add_argument("--taus", default="", help="Table IV: also run ours at these taus (e.g. 0,5,12)")
@@ -179,6 +203,14 @@ def add_parsers(sub: Any) -> None:
         "--retry-not-run",
         action="store_true",
         help="run again the trials recorded 'not run' (e.g. an Img2Act model appeared since)",
+    )
+    e.add_argument(
+        "--plan-iterations",
+        type=int,
+        default=PLAN_ITERATIONS,
+        help="RRT* iterations per planning attempt (ReachOptions.plan_iterations) instead of a "
+        "time budget, so results do not depend on the machine's load; 0: the service's time "
+        "budget",
     )
     e.add_argument("--no-report", action="store_true", help="run trials only")
     e.set_defaults(func=cmd_eval)

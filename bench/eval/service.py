@@ -23,7 +23,15 @@ from server.stack import ArmSpec, Stack, StackSpec
 
 STAGES = ("EXPLORING", "RECONSTRUCTING", "DETECTING", "PLANNING", "EXECUTING")
 TERMINAL = ("DONE", "FAILED", "CANCELLED")
-KEPT = ("tip_start.png", "tip_mid1.png", "tip_mid2.png", "tip_end.png", "path.png")
+KEPT = (
+    "tip_start.png",
+    "tip_mid1.png",
+    "tip_mid2.png",
+    "tip_end.png",
+    "path.png",
+    "final_tip.png",
+    "final_back.png",
+)
 MAX_HARNESS_ERRORS = 3  # consecutive trials the harness could not run: the stack is gone
 
 

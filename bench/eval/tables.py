@@ -228,14 +228,45 @@ def table_times(c: Cells) -> tuple[str, dict[str, Any]]:
                 "total (s)", "wall (s)"], rows), data  # fmt: skip
 
 
+def table_agreement(c: Cells) -> tuple[str, dict[str, Any]]:
+    """Whether the reach's own DONE agrees with the truth score (DONE exactly when SR@2cm),
+    over the scored trials and over those that executed a path (the final check ran); false
+    DONE is DONE without SR@2cm, missed is SR@2cm without DONE."""
+    rows, data = [], {}
+    for m in c.methods:
+        for s in c.scenes:
+            rs = c.scored(c.get(m, s))
+            if not rs:
+                continue
+            ran = [r for r in rs if "executing" in r.timings_s]
+            agree = wilson(sum((r.state == "DONE") == bool(r.sr_2cm) for r in rs), len(rs))
+            agree_ran = wilson(sum((r.state == "DONE") == bool(r.sr_2cm) for r in ran), len(ran))
+            false_done = sum(r.state == "DONE" and not r.sr_2cm for r in rs)
+            missed = sum(r.state != "DONE" and bool(r.sr_2cm) for r in rs)
+            rows.append([m, s, fmt_rate(agree), fmt_rate(agree_ran), str(false_done), str(missed)])
+            data[f"{m}/{s}"] = {
+                "agree": _rate_json(agree),
+                "agree_executed": _rate_json(agree_ran),
+                "false_done": false_done,
+                "missed": missed,
+            }
+    header = ["method", "scene", "DONE agrees with the truth score", "of executed",
+              "false DONE", "missed"]  # fmt: skip
+    return _md(header, rows), data
+
+
 def reason_class(r: TrialRecord) -> str:
     """A short failure class for a record."""
     if r.status == "not_run":
         return "not run"
     if r.sr_2cm:
-        return "success"
+        return "success" if r.state == "DONE" or r.state is None else "SR@2cm but DONE refused"
     text = r.reason.lower()
     for key, label in (
+        ("goal seen", "DONE refused: goal off the tip"),
+        ("goal not seen in the final", "DONE refused: goal not seen at the end"),
+        ("goal not in view", "DONE refused: goal not in view at the end"),
+        ("final check failed", "DONE refused: final check failed"),
         ("goal not found", "goal not found"),
         ("no plan", "no plan"),
         ("tip ended", "tip off the plan's end"),
@@ -271,6 +302,7 @@ def all_tables(records: list[TrialRecord], ablation: Path) -> tuple[str, dict[st
         ("III", "Table III: No-Shape vs ours", table_iii),
         ("IV", "Table IV: ours by tau (SR@2cm / SR@Touch)", table_iv),
         ("times", "Stage times (s, mean +- std)", table_times),
+        ("agreement", "DONE against the truth score (SR@2cm)", table_agreement),
         ("outcomes", "Outcomes by class", table_failures),
     ):
         md, d = fn(c)

@@ -67,10 +67,15 @@ def trial_plan(
     trials: int,
     seed: int,
     taus: list[int] | None = None,
+    scene_seeds: list[int] | None = None,
 ) -> list[TrialSpec]:
     """Every trial, trial-major (trial 0 of every scene and method first, so a run cut short
     leaves balanced cells): each method at the default tau, then `ours` at each of `taus`
-    (Table IV) not already covered."""
+    (Table IV) not already covered. With `scene_seeds` (e.g. a development range), trial t
+    of every scene uses scene seed `scene_seeds[t]` (and `trials` is their number) instead of
+    one hashed from the run seed."""
+    if scene_seeds:
+        trials = len(scene_seeds)
     for m in methods:
         if m not in METHODS:
             raise ValueError(f"unknown method {m!r}; expected one of {', '.join(METHODS)}")
@@ -79,7 +84,7 @@ def trial_plan(
     out = []
     for trial in range(trials):
         for scene in scenes:
-            s = scene_seed(seed, scene, trial)
+            s = scene_seeds[trial] if scene_seeds else scene_seed(seed, scene, trial)
             name, phrase = draw_goal(scene, s)
             for method, tau in runs:
                 spec = TrialSpec(

@@ -41,7 +41,8 @@ class Execution:
 
 
 def _timeout(ctx: JobContext, n: int) -> float:
-    steps = 20 + 6 * n  # ExecutorConfig defaults: 20 for the last waypoint, 6 for the others
+    # ExecutorConfig defaults: 20 for the last waypoint, 6 for the others, 16 for the approach
+    steps = 20 + 6 * n + 16
     return min(ctx.timeouts.execute, 30.0 + STEP_BUDGET_S * steps)
 
 
@@ -51,11 +52,14 @@ async def execute(
     tip_poses: Array,
     on_waypoint: Callable[[int, int], None] | None = None,
     actuations: Array | None = None,
+    approach_m: float = 0.0,
 ) -> Execution:
     """Run the path `tip_poses` (K, 4, 4), world T_world_tip; returns when it ends. With the
     planned `actuations` (K, 9) the control worker feeds them forward (the body takes the
-    planned shape) and closes the loop on the last waypoint. `on_waypoint(index, of)` is
-    called on the loop after each waypoint's event."""
+    planned shape) and closes the loop on the last waypoint; with `approach_m` > 0 it then
+    advances the tip up to that far along the last waypoint's tangent, stopping at a sensed
+    stall (`workers.control.guarded`). `on_waypoint(index, of)` is called on the loop after
+    each waypoint's event."""
     ctx.enter(JobState.EXECUTING, waypoints=len(tip_poses))
     loop = asyncio.get_running_loop()
     run = Execution()
@@ -67,7 +71,14 @@ async def execute(
             return
         summary = {
             k: body.get(k)
-            for k in ("reached", "steps", "position_error_m", "orientation_error_deg")
+            for k in (
+                "reached",
+                "steps",
+                "position_error_m",
+                "orientation_error_deg",
+                "advanced_m",
+                "contact",
+            )
         }
         run.waypoints[i] = summary
         ctx.emit("waypoint", index=i, of=len(tip_poses), target_m=tip_poses[i][:3, 3], **summary)
@@ -101,7 +112,8 @@ async def execute(
                 arrays = {"waypoints": rest}
                 if actuations is not None:
                     arrays["actuations"] = np.ascontiguousarray(actuations[offset:], dtype=float)
-                payload = pack("execute", {"arm_id": arm.arm_id}, arrays)
+                config = {"approach": {"depth_m": approach_m}}
+                payload = pack("execute", {"arm_id": arm.arm_id, "config": config}, arrays)
                 ctx.emit("execution", worker=wid, started=True, from_index=offset)
                 try:
                     _, data = await ctx.fleet.call(

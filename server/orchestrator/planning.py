@@ -59,7 +59,12 @@ async def plan_reach(
             settings = PlannerSettings(
                 method=opts.method,
                 tau=opts.tau,
-                time_budget=min(120.0, opts.time_budget * (1 + attempt)),
+                time_budget=(
+                    120.0
+                    if opts.plan_iterations is not None
+                    else min(120.0, opts.time_budget * (1 + attempt))
+                ),
+                max_iterations=(opts.plan_iterations or 20_000) * (1 + attempt),
                 goal_region=region,
                 seed=attempt,
             )
@@ -93,6 +98,10 @@ async def plan_reach(
                 candidates=name,
                 goal_index=plan.goal_index,
                 goal=cand.model_dump(),
+                # the pose actually planned to: the candidate's, or another of its object's
+                # region (`workers.planning.goal_region`) when the candidate's had none
+                goal_tip_m=plan.tip_poses[-1, :3, 3].round(4),
+                goal_tangent=plan.tip_poses[-1, :3, 2].round(4),
                 cost=plan.cost,
                 waypoints=plan.n_waypoints,
                 tip_positions_m=plan.tip_poses[:, :3, 3].round(4),

@@ -14,11 +14,10 @@ from server.orchestrator.pictures import path_picture
 from server.orchestrator.planning import plan_reach
 from server.orchestrator.scoring import Scorer
 from server.orchestrator.sensing import Scene, detect, explore, find_goal, reconstruct
+from server.orchestrator.verify import final_check
 from server.schemas import ReachResult
 from workers.perception.messages import MAX_VIEWS, DetectionReply
 from workers.planning.problem import Plan
-
-SUCCESS_TOLERANCE_M = 0.02  # sensed tip to the final waypoint or the perceived surface, for DONE
 
 
 async def run_reach(ctx: JobContext) -> ReachResult:
@@ -85,16 +84,19 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
     planned = plan.waypoints[1:] if len(plan.waypoints) > 1 else plan.waypoints
     if scorer is not None:
         await scorer.mark("executing")
+    target = np.asarray(detection.target.position, float)
+    # a plan to a stand-off goal ends off the surface: the guarded approach closes the gap
+    standoff = float(np.linalg.norm(path[-1][:3, 3] - target)) > detection.target.radius
     run = await execute(
         ctx,
         arm,
         path,
         None if scorer is None else scorer.on_waypoint,
         planned if ctx.request.options.feedforward else None,
+        ctx.request.options.guarded_approach_m if standoff else 0.0,
     )
     pose = await arm.run("read_pose")
     p_tip = np.asarray(pose.position, float)
-    target = np.asarray(detection.target.position, float)
     tip_error = float(np.linalg.norm(p_tip - path[-1][:3, 3]))
     executed = np.array([path[i][:3, 3] for i in sorted(run.waypoints)] + [p_tip], dtype=float)
     picture = path_picture(
@@ -108,13 +110,8 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
     ctx.timings["total"] = round(time.perf_counter() - t0 - spent, 4)
     # the perceived surface: a touch goal lies inside it, so the tip stops short of the pose
     surface_gap = max(0.0, float(np.linalg.norm(p_tip - target)) - detection.target.radius)
-    close = min(tip_error, surface_gap) <= SUCCESS_TOLERANCE_M
-    reached = close and not run.stopped
-    reason = (
-        ""
-        if reached
-        else ("stopped" if run.stopped else f"tip ended {tip_error * 100:.1f} cm from the goal")
-    )
+    check = await final_check(ctx, arm, detection.target, p_tip, run.stopped, tip_error, scene.grid)
+    reached, reason = check.reached, check.reason
     return ReachResult(
         reached=reached,
         reason=reason,

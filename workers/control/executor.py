@@ -29,8 +29,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from hyreach.arm_description import DEFAULT_ARM, ArmDescription
 from hyreach.se3 import Array, axis_angle_to_matrix, rotation_angle
 from sim_backend.protocol import ArmBackend
+from workers.control.guarded import GuardedApproach, guarded_approach
 from workers.control.policy import Pose2ActPolicy
 from workers.control.safety import RateLimits, SafeCommand, SafetyFilter
 
@@ -56,6 +58,11 @@ class ExecutorConfig(BaseModel):
     max_correction_m: float = Field(0.08, ge=0)
     rate: RateLimits = Field(default_factory=RateLimits)
     clip_to_training_range: bool = True
+    approach: GuardedApproach = Field(
+        default_factory=GuardedApproach,
+        description="after the last waypoint, advance along its tip tangent until contact "
+        "(depth 0: off); see `workers.control.guarded`",
+    )
 
 
 @dataclass
@@ -79,6 +86,8 @@ class WaypointResult:
     rejected: int = 0
     clipped_steps: int = 0
     rate_limited_steps: int = 0
+    advanced_m: float = 0.0  # the guarded approach's sensed advance past the waypoint
+    contact: bool = False  # the guarded approach ended on a sensed stall (contact)
     trace: list[StepRecord] = field(default_factory=list)
 
 
@@ -103,10 +112,15 @@ class Executor:
     """Drives `backend` through waypoints with `policy` (see the module docstring)."""
 
     def __init__(
-        self, backend: ArmBackend, policy: Pose2ActPolicy, config: ExecutorConfig | None = None
+        self,
+        backend: ArmBackend,
+        policy: Pose2ActPolicy,
+        config: ExecutorConfig | None = None,
+        model: ArmDescription = DEFAULT_ARM,
     ) -> None:
         self.backend = backend
         self.policy = policy
+        self.model = model  # the arm model the planner uses (the guarded approach's jog)
         self.config = config or ExecutorConfig()
         info = backend.describe()
         box = policy.output_range if self.config.clip_to_training_range else (None, None)
@@ -119,6 +133,11 @@ class Executor:
         """Halt at the next control step (thread-safe); also halts the motion in progress."""
         self._stop.set()
         self.backend.stop()
+
+    @property
+    def stopped(self) -> bool:
+        """Whether a stop was asked for (or a motion reported one)."""
+        return self._stop.is_set()
 
     def run(
         self,
@@ -151,6 +170,12 @@ class Executor:
                     res = _merged(res, more)
             else:
                 res, u_prev, T_cur = self._reach(i, T_goal, u_prev, T_cur, final)
+            if final and self.config.approach.depth_m > 0 and not self._stop.is_set():
+                out, u_prev, T_cur = guarded_approach(
+                    self, res, T_goal, u_prev, T_cur, self.config.approach
+                )
+                res.advanced_m, res.contact = out.advanced_m, out.contact
+                res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
             results.append(res)
             if on_waypoint is not None:
                 on_waypoint(res)
@@ -197,10 +222,10 @@ class Executor:
                 last = self.filter(best[1], u_prev)  # last step: go back to the best seen
             else:
                 last = self._command(T_cur, ask.T, u_prev)
-            u_prev, T_cur = self._apply(res, last, res.position_error_m)
+            u_prev, T_cur = self.apply(res, last, res.position_error_m)
         return res, u_prev, T_cur
 
-    def _apply(
+    def apply(
         self, res: WaypointResult, cmd: SafeCommand, error_m: float, note: str = ""
     ) -> tuple[Array, Array]:
         """Send one filtered command, count what the filter changed in `res`, record the step
@@ -229,7 +254,7 @@ class Executor:
         while res.steps < budget and not self._stop.is_set():
             cmd = self.plan_filter(u_plan, u_prev)
             err = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
-            u_prev, T_cur = self._apply(res, cmd, err, "feedforward ")
+            u_prev, T_cur = self.apply(res, cmd, err, "feedforward ")
             if cmd.rejected or not cmd.rate_limited.any():
                 break  # the planned configuration is where the arm is now (or was refused)
         res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
@@ -276,12 +301,12 @@ class Executor:
                 step: object = np.clip(u_new, u_plan - REFINE_REGION, u_plan + REFINE_REGION)
             except (RuntimeError, ValueError, FloatingPointError):
                 step = None
-            u_prev, T_cur = self._apply(res, self.plan_filter(step, u_prev), res.position_error_m)
+            u_prev, T_cur = self.apply(res, self.plan_filter(step, u_prev), res.position_error_m)
         for _ in range(4):  # back to the best configuration seen (rate-limited steps)
             if res.reached or best[0] >= res.position_error_m - 1e-4 or self._stop.is_set():
                 break
             cmd = self.plan_filter(best[1], u_prev)
-            u_prev, T_cur = self._apply(res, cmd, res.position_error_m, "back to the best ")
+            u_prev, T_cur = self.apply(res, cmd, res.position_error_m, "back to the best ")
             res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
             if not cmd.rate_limited.any():
                 break

@@ -45,6 +45,8 @@ def _summary(w: WaypointResult) -> dict[str, object]:
         "steps": w.steps,
         "position_error_m": w.position_error_m,
         "orientation_error_deg": w.orientation_error_deg,
+        "advanced_m": w.advanced_m,
+        "contact": w.contact,
     }
 
 

@@ -1,4 +1,4 @@
-"""The perception worker: serves `viewpoints`, `reconstruct` and `detect` on zenoh
+"""The perception worker: serves `viewpoints`, `reconstruct`, `detect` and `sight` on zenoh
 (`hyreach/perception/<id>/<verb>`), announcing itself as `hyreach/workers/perception/<id>`.
 
 It only ever sees RGB images and the camera poses the robot knows; it serves the stereo
@@ -15,6 +15,7 @@ import zenoh
 
 from hyreach.arm_description import DEFAULT_ARM, ArmDescription
 from workers.perception.detection.detector import ColourShapeDetector, Detector
+from workers.perception.detection.query import parse_query
 from workers.perception.exploration import initial_viewpoints, next_best_views
 from workers.perception.goal import find_goal
 from workers.perception.grid_builder import GridSettings, build_grid
@@ -27,6 +28,13 @@ from workers.perception.messages import (
     encode_viewpoints,
 )
 from workers.perception.reconstructor import StereoReconstructor
+from workers.perception.sight_messages import (
+    SightReply,
+    ViewSighting,
+    decode_sight_request,
+    encode_sighting,
+)
+from workers.perception.sighting import close_up_detector, sight
 from workers.runtime.node import WorkerNode
 
 KIND = "perception"
@@ -38,6 +46,7 @@ class PerceptionService:
     def __init__(self, arm: ArmDescription = DEFAULT_ARM, detector: Detector | None = None) -> None:
         self.arm = arm
         self.detector = detector or ColourShapeDetector()
+        self.close_up = close_up_detector()
 
     def viewpoints(self, data: bytes) -> bytes:
         t0 = time.perf_counter()
@@ -71,9 +80,27 @@ class PerceptionService:
         )
         return encode_detection(reply)
 
+    def sight(self, data: bytes) -> bytes:
+        """The goal in the tip views at the end of a reach, located from each alone."""
+        t0 = time.perf_counter()
+        req, views = decode_sight_request(data)
+        expected = None if req.expected is None else np.asarray(req.expected)
+        found = sight(parse_query(req.query), views, req.radius, expected, self.close_up)
+        reply = SightReply(
+            query=req.query,
+            sightings=[None if s is None else ViewSighting.of(s) for s in found],
+            timings={"sight_s": time.perf_counter() - t0},
+        )
+        return encode_sighting(reply)
+
 
 def serve(session: zenoh.Session, worker_id: str, arm: ArmDescription = DEFAULT_ARM) -> WorkerNode:
     """Start serving on `session`; returns the node (call `.close()` to stop)."""
     s = PerceptionService(arm)
-    handlers = {"viewpoints": s.viewpoints, "reconstruct": s.reconstruct, "detect": s.detect}
+    handlers = {
+        "viewpoints": s.viewpoints,
+        "reconstruct": s.reconstruct,
+        "detect": s.detect,
+        "sight": s.sight,
+    }
     return WorkerNode(session, KIND, worker_id, handlers)

@@ -1,0 +1,252 @@
+"""The final check behind DONE: is the goal within 2 cm of the tip and in the tip camera's view,
+judged only from what the robot senses (its tip pose sensor, the tip camera, the perception
+worker's detector), never from the simulator's truth.
+
+After the path, the tip camera photographs the end pose (view F). Within about 1 cm of a
+surface the camera's near plane clips the object away, so the arm then backs off along the tip's
+axis by `BACKOFF_M` (the rigid joints translate the flange; the pressures stay, so the soft
+segment keeps its shape), photographs again (view B) and returns to the end pose. The perception
+worker's `sight` verb finds the goal in both views and locates it from each by the size of its
+silhouette (`workers.perception.sighting`). From the located centre c (B's, else F's) and the
+perceived radius R:
+
+- gap: the sensed end tip to the goal's surface, |p_tip - c| - R, must be <= 2 cm;
+- seen: the goal is detected in F itself (at least `MIN_SEEN_PX`), or the goal sphere reaches
+  into F's field of view (`in_view`; within about 1 cm of the surface F cannot show it).
+
+The verdict's `reason` says why DONE was refused; its `evidence` goes into a `final_check`
+event.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hyreach.arm_description import DEFAULT_ARM, N_JOINTS, ArmDescription
+from hyreach.errors import HyReachError
+from hyreach.occupancy import OccupancyGrid
+from hyreach.rigid_fk import rigid_fk
+from hyreach.se3 import Array
+from hyreach.state import CameraView
+from server.orchestrator.context import PERCEPTION, ArmLink, JobContext
+from server.orchestrator.pictures import png
+from workers.perception.messages import Target
+from workers.perception.sight_messages import ViewSighting, decode_sighting, encode_sight_request
+from workers.planning.planner import make_checker
+from workers.planning.problem import PlannerSettings
+
+log = logging.getLogger(__name__)
+
+SUCCESS_TOLERANCE_M = 0.02  # m: the sensed tip to the located goal's surface, for DONE
+BACKOFF_M = 0.05  # m back along the tip axis for view B: the camera clear of the near plane
+BACKOFFS_M = (BACKOFF_M, 0.035, 0.025)  # tried in turn until the move is clear in the grid
+MAX_BACKOFF_JOINT_RAD = 0.5  # rad: a back-off needing more is near a singularity; skipped
+MIN_SEEN_PX = 50  # goal pixels for "detected in F" (the truth's visibility threshold)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether the reach may end DONE, why not (`reason`, "" when it may), and the evidence."""
+
+    reached: bool
+    reason: str
+    evidence: dict[str, Any] = field(default_factory=dict)
+
+
+def backoff_actuation(
+    u: Array, T_world_tip: Array, distance: float, arm: ArmDescription
+) -> Array | None:
+    """Actuations (9,) that move the flange `distance` m back along the tip's z axis (from
+    T_world_tip (4, 4), sensed) with its orientation kept and the pressures unchanged: damped
+    least squares on the rigid DH model (finite-difference Jacobian, steps of at most 0.1 rad).
+    None when it does not get within 1 mm and 0.5 degrees (near a singularity) or would turn a
+    joint by more than `MAX_BACKOFF_JOINT_RAD`."""
+    u = np.asarray(u, float)
+    q0 = u[:N_JOINTS]
+    q = q0.copy()
+    T0 = rigid_fk(q[None], arm)[0, -1]
+    goal = T0[:3, 3] - distance * T_world_tip[:3, 2]
+    eps, damping = 1e-6, 1e-3
+    for _ in range(30):
+        batch = np.vstack([q, q + eps * np.eye(N_JOINTS)])
+        T = rigid_fk(batch, arm)[:, -1]
+        err = np.r_[goal - T[0, :3, 3], _rot_error(T0[:3, :3], T[0, :3, :3])]
+        if np.linalg.norm(err[:3]) < 1e-5 and np.linalg.norm(err[3:]) < 1e-4:
+            break
+        J = np.zeros((6, N_JOINTS))
+        for i in range(N_JOINTS):
+            J[:3, i] = (T[i + 1, :3, 3] - T[0, :3, 3]) / eps
+            J[3:, i] = -_rot_error(T[0, :3, :3], T[i + 1, :3, :3]) / eps
+        step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(6), err)
+        q = q + step * min(1.0, 0.1 / max(float(np.abs(step).max()), 1e-12))
+    T = rigid_fk(q[None], arm)[0, -1]
+    ok = (
+        np.linalg.norm(goal - T[:3, 3]) < 1e-3
+        and np.linalg.norm(_rot_error(T0[:3, :3], T[:3, :3])) < np.radians(0.5)
+        and float(np.abs(q - q0).max()) <= MAX_BACKOFF_JOINT_RAD
+    )
+    return np.r_[q, u[N_JOINTS:]] if ok else None
+
+
+def _rot_error(R_goal: Array, R: Array) -> Array:
+    """Rotation vector (3,) rad, world frame, taking R to R_goal (small-angle)."""
+    E = R_goal @ R.T
+    return 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+
+
+def in_view(view: CameraView, centre: Array, radius: float) -> tuple[bool, float]:
+    """Whether a goal sphere (`centre` (3,) world m, `radius` m) reaches into `view`'s image,
+    and the angle (deg) between the optical axis and the ray to its centre: that angle must be
+    under the image's smaller half field of view plus the sphere's own angular radius
+    (asin(radius / distance)). A camera inside the sphere is in it."""
+    T = view.T_world_cam
+    p_cam = T[:3, :3].T @ (np.asarray(centre, float) - T[:3, 3])
+    distance = float(np.linalg.norm(p_cam))
+    angle = float(np.degrees(np.arccos(np.clip(p_cam[2] / max(distance, 1e-9), -1.0, 1.0))))
+    if distance <= radius:
+        return True, angle
+    H, W = view.rgb.shape[:2]
+    half_fov = np.degrees(np.arctan(0.5 * min(H, W) / float(view.K[0, 0])))
+    return bool(angle <= half_fov + np.degrees(np.arcsin(radius / distance))), angle
+
+
+def assess(
+    p_tip: Array,
+    final: CameraView,
+    radius: float,
+    sightings: list[ViewSighting | None],
+    tolerance: float = SUCCESS_TOLERANCE_M,
+) -> Verdict:
+    """The verdict from the sensed end tip position `p_tip` (3,) m, the end view `final`, the
+    perceived goal `radius` m and the sightings of [F, B] (B may be absent or None)."""
+    s_f = sightings[0] if sightings else None
+    s_b = sightings[1] if len(sightings) > 1 else None
+    source, centre = "none", None
+    if s_b is not None and s_b.centre_m is not None:
+        source, centre = "backed_off", np.asarray(s_b.centre_m, float)
+    elif s_f is not None and s_f.centre_m is not None and not s_f.clipped:
+        source, centre = "final", np.asarray(s_f.centre_m, float)
+    evidence: dict[str, Any] = {
+        "final_view": None if s_f is None else s_f.model_dump(),
+        "backed_off_view": None if s_b is None else s_b.model_dump(),
+        "located_from": source,
+        "radius_m": radius,
+    }
+    if centre is None:
+        return Verdict(False, "goal not seen in the final tip views", evidence)
+    gap = float(np.linalg.norm(np.asarray(p_tip, float) - centre)) - radius
+    cam_gap = float(np.linalg.norm(final.T_world_cam[:3, 3] - centre)) - radius
+    ahead, angle = in_view(final, centre, radius)
+    seen_f = s_f is not None and s_f.area_px >= MIN_SEEN_PX
+    # detected in F, the camera is past the near plane and sees it; else it must face it
+    visible = ahead or seen_f
+    evidence.update(
+        centre_m=centre,
+        surface_gap_m=gap,
+        camera_gap_m=cam_gap,
+        off_axis_deg=angle,
+        ahead=ahead,
+        seen_in_final=seen_f,
+        visible=visible,
+    )
+    if gap > tolerance:
+        why = f"goal seen {100 * gap:.1f} cm from the tip (more than {100 * tolerance:.0f} cm)"
+        return Verdict(False, f"{why} in the final tip view", evidence)
+    if not visible:
+        return Verdict(False, "goal not in view of the tip camera at the end pose", evidence)
+    return Verdict(True, "", evidence)
+
+
+async def final_check(
+    ctx: JobContext,
+    arm: ArmLink,
+    target: Target,
+    p_tip: Array,
+    stopped: bool,
+    tip_error: float | None = None,
+    grid: OccupancyGrid | None = None,
+) -> Verdict:
+    """DONE or not for the reach that ended with the sensed tip at `p_tip` (3,) m, for the
+    perceived `target`: view F, view B (backed off and back, when the planner's checker
+    finds that move clear in perception's `grid`), the sighting, the verdict. A
+    refusal's reason also names `tip_error` (m, the sensed tip to the plan's end) when that is
+    over the tolerance. Emits `final_check` and stores the views as artifacts `final_tip.png`,
+    `final_back.png`. A failure of these steps refuses DONE with its reason; it never raises a
+    HyReachError."""
+    if stopped:
+        return Verdict(False, "stopped")
+    with ctx.timed("verifying"):
+        try:
+            verdict = await _check(ctx, arm, target, p_tip, grid)
+        except (HyReachError, TimeoutError) as exc:
+            log.warning("job %s: final check failed", ctx.job_id, exc_info=True)
+            verdict = Verdict(False, f"final check failed: {exc}")
+    if not verdict.reached and tip_error is not None and tip_error > SUCCESS_TOLERANCE_M:
+        reason = f"{verdict.reason}; tip ended {100 * tip_error:.1f} cm from the plan's end"
+        verdict = Verdict(False, reason, verdict.evidence)
+    ctx.emit(
+        "final_check",
+        reached=verdict.reached,
+        reason=verdict.reason,
+        tip_error_m=tip_error,
+        **verdict.evidence,
+    )
+    return verdict
+
+
+def _clear_move(
+    ctx: JobContext, grid: OccupancyGrid, target: Target, u_from: Array, u_to: Array
+) -> bool:
+    """Whether the straight move u_from -> u_to (9,) keeps the planner's needs in `grid` for the
+    job's method and tau (the rigid links clear, the soft segment within tau; the goal object
+    carved as the planner carves it, since the tip starts on it), certified along the edge by
+    the planner's own checker."""
+    opts = ctx.request.options
+    settings = PlannerSettings(method=opts.method, tau=opts.tau)
+    carve = [(np.asarray(target.position, float), target.radius + settings.carve_margin)]
+    checker = make_checker(grid, DEFAULT_ARM, settings, carve)
+    ok, _ = checker.edges(u_from[None], u_to[None], np.array([16]))
+    return bool(ok[0])
+
+
+async def _check(
+    ctx: JobContext, arm: ArmLink, target: Target, p_tip: Array, grid: OccupancyGrid | None
+) -> Verdict:
+    js = await arm.run("joint_state")
+    u_end = np.r_[js.positions, js.pressures].astype(float)
+    pose = await arm.run("read_pose")
+    final: CameraView = await arm.run("capture")
+    views = [final]
+    back_tip = None
+    u_back = None
+    for distance in BACKOFFS_M:  # the farthest back-off the grid clears; none: F alone decides
+        u = backoff_actuation(u_end, np.asarray(pose.T_world_tip), distance, DEFAULT_ARM)
+        if u is not None and (grid is None or _clear_move(ctx, grid, target, u_end, u)):
+            u_back = u
+            break
+    if u_back is not None:
+        try:
+            await arm.run("actuate", u_back)
+            views.append(await arm.run("capture"))
+            back_tip = np.asarray((await arm.run("read_pose")).position, float)
+        finally:
+            await arm.run("actuate", u_end)  # the reach ends where it was checked
+    for view, name in zip(views, ("final_tip.png", "final_back.png"), strict=False):
+        ctx.store.put_artifact(ctx.job_id, name, "image/png", png(view.rgb))
+        ctx.emit("artifact", name=name, artifact=f"/reach/{ctx.job_id}/artifacts/{name}")
+    payload = encode_sight_request(
+        ctx.request.goal, views, target.radius, np.asarray(target.position, float)
+    )
+    rep = decode_sighting(await ctx.call(PERCEPTION, "sight", payload, ctx.timeouts.detect))
+    verdict = assess(p_tip, final, target.radius, rep.sightings)
+    verdict.evidence["backoff_m"] = (
+        None if back_tip is None else float(np.linalg.norm(back_tip - np.asarray(p_tip, float)))
+    )
+    return verdict
+
+
+__all__ = ["SUCCESS_TOLERANCE_M", "Verdict", "assess", "backoff_actuation", "final_check"]

@@ -1,0 +1,120 @@
+"""The final check behind DONE (`server.orchestrator.verify`): the verdict from the sensed
+end tip and the goal's sightings, and the back-off motion's kinematics."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hyreach import DEFAULT_ARM
+from hyreach.backbone import tip_pose
+from hyreach.state import CameraView
+from server.orchestrator.verify import SUCCESS_TOLERANCE_M, assess, backoff_actuation
+from workers.perception.sight_messages import ViewSighting
+
+CAM = DEFAULT_ARM.camera
+R = 0.035  # m, the perceived goal radius
+HOME = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0.0, 0.0, 0.0, 0.0])
+
+
+def end_view(cam: np.ndarray) -> CameraView:
+    """The end view: camera at `cam` looking along world +x."""
+    T = np.eye(4)
+    T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    T[:3, 3] = cam
+    return CameraView(np.zeros((CAM.height, CAM.width, 3), np.uint8), T, CAM.K, 0.0)
+
+
+def sighting(view: int, centre, area: int = 5000, clipped: bool = False) -> ViewSighting:
+    return ViewSighting(
+        view=view,
+        box=(0, 0, 10, 10),
+        score=0.9,
+        area_px=area,
+        clipped=clipped,
+        centre_px=(160.0, 120.0),
+        radius_deg=20.0,
+        off_axis_deg=0.0,
+        centre_m=None if centre is None else tuple(centre),
+    )
+
+
+TIP = np.array([0.5, 0.0, 0.3])
+CAM_AT = TIP + np.array([0.005, 0.0, 0.0])  # the camera 5 mm ahead of the tip
+
+
+def test_a_goal_located_within_2cm_ahead_is_done():
+    centre = TIP + np.array([0.015 + R, 0.0, 0.0])  # 1.5 cm off the surface
+    v = assess(TIP, end_view(CAM_AT), R, [None, sighting(1, centre)])
+    assert v.reached and v.reason == ""
+    assert abs(v.evidence["surface_gap_m"] - 0.015) < 1e-9 and v.evidence["ahead"]
+    assert v.evidence["located_from"] == "backed_off"
+
+
+def test_a_goal_seen_3_4cm_off_refuses_done_with_the_distance():
+    # the issue's case: the path ended on the perceived target, the goal is 3.4 cm away
+    centre = TIP + np.array([0.02 + R, 0.027, 0.0])
+    v = assess(TIP, end_view(CAM_AT), R, [None, sighting(1, centre)])
+    gap = np.linalg.norm(centre - TIP) - R
+    assert gap > SUCCESS_TOLERANCE_M and not v.reached
+    assert (
+        v.reason
+        == f"goal seen {100 * gap:.1f} cm from the tip (more than 2 cm) in the final tip view"
+    )
+
+
+def test_an_unseen_goal_refuses_done():
+    v = assess(TIP, end_view(CAM_AT), R, [None, None])
+    assert not v.reached and v.reason == "goal not seen in the final tip views"
+    # a clipped final view alone does not locate it either
+    v = assess(
+        TIP, end_view(CAM_AT), R, [sighting(0, TIP + np.array([0.04, 0, 0]), clipped=True), None]
+    )
+    assert not v.reached and v.reason == "goal not seen in the final tip views"
+
+
+def test_a_goal_touched_slightly_off_axis_is_in_view():
+    # the camera at the surface, the centre 25 degrees below the axis: it fills the view
+    d = R + 0.001
+    centre = CAM_AT + d * np.array([np.cos(0.44), 0.0, -np.sin(0.44)])
+    v = assess(CAM_AT - [0.005, 0, 0], end_view(CAM_AT), R, [None, sighting(1, centre)])
+    assert v.reached and v.evidence["ahead"] and v.evidence["off_axis_deg"] > 20
+
+
+def test_a_goal_close_but_behind_the_camera_axis_refuses_done():
+    centre = TIP + np.array([-0.02, -(R + 0.01), 0.0])  # beside and behind the tip
+    v = assess(TIP, end_view(CAM_AT), R, [None, sighting(1, centre)])
+    assert v.evidence["surface_gap_m"] < SUCCESS_TOLERANCE_M and not v.evidence["ahead"]
+    assert not v.reached and "not in view" in v.reason
+
+
+def test_a_goal_filling_the_final_view_is_in_view_even_if_located_beside():
+    # a cube located too near by its size (radius off): the end view itself shows it
+    centre = TIP + np.array([-0.02, -(R + 0.01), 0.0])
+    filled = sighting(0, None, area=76000, clipped=True)
+    v = assess(TIP, end_view(CAM_AT), R, [filled, sighting(1, centre)])
+    assert v.reached and v.evidence["seen_in_final"] and not v.evidence["ahead"]
+
+
+def test_an_unclipped_final_view_locates_the_goal_without_backing_off():
+    centre = TIP + np.array([0.018 + R, 0.0, 0.0])
+    v = assess(TIP, end_view(CAM_AT), R, [sighting(0, centre), None])
+    assert v.reached and v.evidence["located_from"] == "final"
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    q=st.lists(st.floats(-0.4, 0.4), min_size=6, max_size=6),
+    p=st.lists(st.floats(0.0, 60.0), min_size=3, max_size=3),
+    distance=st.floats(0.01, 0.06),
+)
+def test_backing_off_translates_the_tip_along_its_axis(q, p, distance):
+    u = HOME + np.r_[q, p]
+    T = tip_pose(u[None], DEFAULT_ARM)[0]
+    u_back = backoff_actuation(u, T, distance, DEFAULT_ARM)
+    if u_back is None:  # near a singularity: refused, never a wild motion
+        return
+    assert np.abs(u_back[:6] - u[:6]).max() <= 0.5
+    T_back = tip_pose(u_back[None], DEFAULT_ARM)[0]
+    assert np.allclose(u_back[6:], u[6:])  # the pressures stay: the soft shape is kept
+    assert np.linalg.norm(T_back[:3, 3] - (T[:3, 3] - distance * T[:3, 2])) < 1e-3
+    assert np.abs(T_back[:3, :3] - T[:3, :3]).max() < 1e-4
