@@ -110,7 +110,10 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
     ctx.timings["total"] = round(time.perf_counter() - t0 - spent, 4)
     # the perceived surface: a touch goal lies inside it, so the tip stops short of the pose
     surface_gap = max(0.0, float(np.linalg.norm(p_tip - target)) - detection.target.radius)
-    check = await final_check(ctx, arm, detection.target, p_tip, run.stopped, tip_error, scene.grid)
+    retreat = plan.waypoints[-1:-4:-1]  # the plan's last configurations, last first
+    check = await final_check(
+        ctx, arm, detection.target, p_tip, run.stopped, tip_error, scene.grid, retreat
+    )
     reached, reason = check.reached, check.reason
     return ReachResult(
         reached=reached,

@@ -169,10 +169,12 @@ async def final_check(
     stopped: bool,
     tip_error: float | None = None,
     grid: OccupancyGrid | None = None,
+    retreat: Array | None = None,
 ) -> Verdict:
     """DONE or not for the reach that ended with the sensed tip at `p_tip` (3,) m, for the
     perceived `target`: view F, view B (backed off and back, when the planner's checker
-    finds that move clear in perception's `grid`), the sighting, the verdict. A
+    finds that move clear in perception's `grid`; else back along the plan's last
+    configurations `retreat` (R, 9), last first), the sighting, the verdict. A
     refusal's reason also names `tip_error` (m, the sensed tip to the plan's end) when that is
     over the tolerance. Emits `final_check` and stores the views as artifacts `final_tip.png`,
     `final_back.png`. A failure of these steps refuses DONE with its reason; it never raises a
@@ -181,7 +183,7 @@ async def final_check(
         return Verdict(False, "stopped")
     with ctx.timed("verifying"):
         try:
-            verdict = await _check(ctx, arm, target, p_tip, grid)
+            verdict = await _check(ctx, arm, target, p_tip, grid, retreat)
         except (HyReachError, TimeoutError) as exc:
             log.warning("job %s: final check failed", ctx.job_id, exc_info=True)
             verdict = Verdict(False, f"final check failed: {exc}")
@@ -213,8 +215,38 @@ def _clear_move(
     return bool(ok[0])
 
 
+def _back_route(
+    ctx: JobContext,
+    grid: OccupancyGrid | None,
+    target: Target,
+    u_end: Array,
+    T_world_tip: Array,
+    retreat: Array | None,
+) -> list[Array]:
+    """The configurations (each (9,)) to move through to view B, every move clear in `grid`
+    (`_clear_move`): the farthest straight back-off along the tip axis (`BACKOFFS_M`) that is,
+    else back along the plan (`retreat` (R, 9): its last configurations, last first: the
+    planner certified the edges between them, and the arm came from the first); [] when there
+    is neither (view F alone decides)."""
+    for distance in BACKOFFS_M:
+        u = backoff_actuation(u_end, T_world_tip, distance, DEFAULT_ARM)
+        if u is not None and (grid is None or _clear_move(ctx, grid, target, u_end, u)):
+            return [u]
+    if retreat is None or len(retreat) < 2:
+        return []
+    # the first leg retraces the closed loop's last corrections and the guarded approach (the
+    # arm just came that way, within a few mm and a few tenths of a radian); the rest are the
+    # plan's own certified edges
+    return [np.asarray(u, float) for u in retreat]
+
+
 async def _check(
-    ctx: JobContext, arm: ArmLink, target: Target, p_tip: Array, grid: OccupancyGrid | None
+    ctx: JobContext,
+    arm: ArmLink,
+    target: Target,
+    p_tip: Array,
+    grid: OccupancyGrid | None,
+    retreat: Array | None,
 ) -> Verdict:
     js = await arm.run("joint_state")
     u_end = np.r_[js.positions, js.pressures].astype(float)
@@ -222,19 +254,16 @@ async def _check(
     final: CameraView = await arm.run("capture")
     views = [final]
     back_tip = None
-    u_back = None
-    for distance in BACKOFFS_M:  # the farthest back-off the grid clears; none: F alone decides
-        u = backoff_actuation(u_end, np.asarray(pose.T_world_tip), distance, DEFAULT_ARM)
-        if u is not None and (grid is None or _clear_move(ctx, grid, target, u_end, u)):
-            u_back = u
-            break
-    if u_back is not None:
+    route = _back_route(ctx, grid, target, u_end, np.asarray(pose.T_world_tip), retreat)
+    if route:
         try:
-            await arm.run("actuate", u_back)
+            for u in route:
+                await arm.run("actuate", u)
             views.append(await arm.run("capture"))
             back_tip = np.asarray((await arm.run("read_pose")).position, float)
         finally:
-            await arm.run("actuate", u_end)  # the reach ends where it was checked
+            for u in [*route[-2::-1], u_end]:  # the same way back: the reach ends where it was
+                await arm.run("actuate", u)
     for view, name in zip(views, ("final_tip.png", "final_back.png"), strict=False):
         ctx.store.put_artifact(ctx.job_id, name, "image/png", png(view.rgb))
         ctx.emit("artifact", name=name, artifact=f"/reach/{ctx.job_id}/artifacts/{name}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from hyreach.occupancy import UNKNOWN
 from hyreach.se3 import Array
 from workers.planning.checker import FeasibilityChecker
 
@@ -61,11 +62,28 @@ def unknown_hotspot(checker: FeasibilityChecker, configs: Array) -> Array | None
 
 def nearest_to_clear(checker: FeasibilityChecker, configs: Array) -> Array | None:
     """Where to look so that one configuration (B, 9) becomes feasible soonest: among those
-    whose rigid links only unknown voxels block, the one with the fewest blocked samples, and
-    the mean (3,) m of those samples; None when unknown space blocks none of them. (A view
-    that clears a few voxels frees that configuration; a vote over many spreads the views.)"""
-    per_config = unknown_blocked_samples(checker, configs)
+    whose rigid links only unknown voxels block, the one with the fewest blocked samples; the
+    mean (3,) m of the unknown voxels within those samples' needs (what a view must see, not
+    the free space in front of it); None when unknown space blocks none of them. (Seeing a few
+    voxels frees that configuration; a vote over many spreads the views.)"""
+    u = np.atleast_2d(np.asarray(configs, dtype=float))
+    per_config = unknown_blocked_samples(checker, u)
     if not per_config:
         return None
     fewest = min(per_config, key=len)
-    return np.asarray(fewest.mean(axis=0), dtype=float)
+    grid = checker.grid
+    reach = float(checker.rigid_samples(u[:1])[1].max())  # m: the largest need
+    cells = int(np.ceil(reach / grid.voxel))
+    offsets = np.stack(np.meshgrid(*[np.arange(-cells, cells + 1)] * 3, indexing="ij"), -1).reshape(
+        -1, 3
+    )
+    found: list[Array] = []
+    for p in fewest:
+        idx = grid.index(p)[0] + offsets
+        idx = idx[np.all((idx >= 0) & (idx < np.asarray(grid.shape)), axis=1)]
+        idx = idx[grid.states[idx[:, 0], idx[:, 1], idx[:, 2]] == UNKNOWN]
+        centres = grid.centers(idx)
+        found.append(centres[np.linalg.norm(centres - p, axis=1) <= reach])
+    voxels = np.concatenate(found)
+    spot = voxels.mean(axis=0) if len(voxels) else fewest.mean(axis=0)
+    return np.asarray(spot, dtype=float)

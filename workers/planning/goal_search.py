@@ -268,7 +268,7 @@ def _no_goal_error(checker: FeasibilityChecker, tally: _Tally) -> PlanningError:
     elif spot is not None:
         cause = (
             f"blocked by unknown space: of {tally.converged} IK solutions, some are refused "
-            "only for unobserved voxels, most near "
+            "only for unobserved voxels; those in the way of the nearest to feasible lie around "
             f"({spot[0]:.2f}, {spot[1]:.2f}, {spot[2]:.2f}) m"
         )
     else:
