@@ -10,7 +10,8 @@ worker's `sight` verb finds the goal in both views and locates it from each by t
 silhouette (`workers.perception.sighting`). From the located centre c (B's, else F's) and the
 perceived radius R:
 
-- gap: the sensed end tip to the goal's surface, |p_tip - c| - R, must be <= 2 cm;
+- gap: the sensed end tip to the goal's surface, |p_tip - c| - R, must be <= 1.5 cm (2 cm less
+  the estimate's error, `ESTIMATE_MARGIN_M`);
 - seen: the goal is detected in F itself (at least `MIN_SEEN_PX`), or the goal sphere reaches
   into F's field of view (`in_view`; within about 1 cm of the surface F cannot show it).
 
@@ -34,6 +35,8 @@ from hyreach.se3 import Array
 from hyreach.state import CameraView
 from server.orchestrator.context import PERCEPTION, ArmLink, JobContext
 from server.orchestrator.pictures import png
+from workers.perception.detection.query import parse_query
+from workers.perception.exploration import camera_of, look_ik
 from workers.perception.messages import Target
 from workers.perception.sight_messages import ViewSighting, decode_sighting, encode_sight_request
 from workers.planning.planner import make_checker
@@ -41,10 +44,16 @@ from workers.planning.problem import PlannerSettings
 
 log = logging.getLogger(__name__)
 
-SUCCESS_TOLERANCE_M = 0.02  # m: the sensed tip to the located goal's surface, for DONE
+SUCCESS_TOLERANCE_M = 0.02  # m: SR@2cm's distance, the sensed tip to the goal's surface
+# m the estimate may be off by (dev reaches: 2.06 and 2.38 cm true read under 2 cm): DONE is
+# claimed only within the tolerance less this, so a claimed DONE is one the truth confirms
+ESTIMATE_MARGIN_M = 0.005
+DONE_TOLERANCE_M = SUCCESS_TOLERANCE_M - ESTIMATE_MARGIN_M
 BACKOFF_M = 0.05  # m back along the tip axis for view B: the camera clear of the near plane
 BACKOFFS_M = (BACKOFF_M, 0.035, 0.025)  # tried in turn until the move is clear in the grid
 MAX_BACKOFF_JOINT_RAD = 0.5  # rad: a back-off needing more is near a singularity; skipped
+BEARING_SLACK_M = 0.015  # m beyond the radius: a non-round goal's sighting ray to its centre
+LOOK_MIN_DEG = 8.0  # view B is turned towards the goal when it looks farther from it than this
 MIN_SEEN_PX = 50  # goal pixels for "detected in F" (the truth's visibility threshold)
 
 
@@ -119,25 +128,49 @@ def assess(
     final: CameraView,
     radius: float,
     sightings: list[ViewSighting | None],
-    tolerance: float = SUCCESS_TOLERANCE_M,
+    tolerance: float = DONE_TOLERANCE_M,
+    perceived: Array | None = None,
+    round_goal: bool = True,
+    cameras: list[Array] | None = None,
 ) -> Verdict:
     """The verdict from the sensed end tip position `p_tip` (3,) m, the end view `final`, the
-    perceived goal `radius` m and the sightings of [F, B] (B may be absent or None)."""
+    perceived goal `radius` m and the sightings of [F, B] (B may be absent or None).
+
+    A round goal is located by its silhouette's size (`sighting`). Any other shape (a mug, a
+    cube, a banana: the perceived radius is its enclosing sphere's, so the size says little
+    of its range) is held to its bearing instead: the sighting's ray must pass within the
+    goal's radius plus `BEARING_SLACK_M` of the `perceived` centre (3,) m, which is then the
+    centre the gap is measured to (perception's multi-view location, confirmed in view); the
+    ray starts at the sighting view's camera (`cameras`: the camera centres (3,) m of [F, B])."""
     s_f = sightings[0] if sightings else None
     s_b = sightings[1] if len(sightings) > 1 else None
     source, centre = "none", None
+    bearing: float | None = None
     if s_b is not None and s_b.centre_m is not None:
         source, centre = "backed_off", np.asarray(s_b.centre_m, float)
     elif s_f is not None and s_f.centre_m is not None and not s_f.clipped:
         source, centre = "final", np.asarray(s_f.centre_m, float)
+    if centre is not None and not round_goal and perceived is not None and cameras:
+        seen_from = np.asarray(cameras[1 if source == "backed_off" else 0], float)
+        ray = (centre - seen_from) / max(float(np.linalg.norm(centre - seen_from)), 1e-9)
+        off = np.asarray(perceived, float) - seen_from
+        bearing = float(np.linalg.norm(off - (off @ ray) * ray))
+        # seen, but not where perception located it: no centre to measure to
+        off_line = bearing > radius + BEARING_SLACK_M
+        centre = None if off_line else np.asarray(perceived, float)
     evidence: dict[str, Any] = {
         "final_view": None if s_f is None else s_f.model_dump(),
         "backed_off_view": None if s_b is None else s_b.model_dump(),
         "located_from": source,
         "radius_m": radius,
+        "round_goal": round_goal,
+        "bearing_miss_m": bearing,
     }
     if centre is None:
-        return Verdict(False, "goal not seen in the final tip views", evidence)
+        why = "goal not seen in the final tip views"
+        if bearing is not None:
+            why = f"goal seen {100 * bearing:.1f} cm off the located goal's line in the tip view"
+        return Verdict(False, why, evidence)
     gap = float(np.linalg.norm(np.asarray(p_tip, float) - centre)) - radius
     cam_gap = float(np.linalg.norm(final.T_world_cam[:3, 3] - centre)) - radius
     ahead, angle = in_view(final, centre, radius)
@@ -154,7 +187,7 @@ def assess(
         visible=visible,
     )
     if gap > tolerance:
-        why = f"goal seen {100 * gap:.1f} cm from the tip (more than {100 * tolerance:.0f} cm)"
+        why = f"goal seen {100 * gap:.1f} cm from the tip (more than {100 * tolerance:.1f} cm)"
         return Verdict(False, f"{why} in the final tip view", evidence)
     if not visible:
         return Verdict(False, "goal not in view of the tip camera at the end pose", evidence)
@@ -226,18 +259,44 @@ def _back_route(
     """The configurations (each (9,)) to move through to view B, every move clear in `grid`
     (`_clear_move`): the farthest straight back-off along the tip axis (`BACKOFFS_M`) that is,
     else back along the plan (`retreat` (R, 9): its last configurations, last first: the
-    planner certified the edges between them, and the arm came from the first); [] when there
-    is neither (view F alone decides)."""
+    planner certified the edges between them, and the arm came from the first); then, when
+    clear, the camera turned towards the goal (`_look_at_goal`); [] when there is neither
+    (view F alone decides)."""
+    route: list[Array] = []
     for distance in BACKOFFS_M:
         u = backoff_actuation(u_end, T_world_tip, distance, DEFAULT_ARM)
         if u is not None and (grid is None or _clear_move(ctx, grid, target, u_end, u)):
-            return [u]
-    if retreat is None or len(retreat) < 2:
-        return []
-    # the first leg retraces the closed loop's last corrections and the guarded approach (the
-    # arm just came that way, within a few mm and a few tenths of a radian); the rest are the
-    # plan's own certified edges
-    return [np.asarray(u, float) for u in retreat]
+            route = [u]
+            break
+    if not route and retreat is not None and len(retreat) >= 2:
+        # the first leg retraces the closed loop's last corrections and the guarded approach
+        # (the arm just came that way, within a few mm and a few tenths of a radian); the rest
+        # are the plan's own certified edges
+        route = [np.asarray(u, float) for u in retreat]
+    if route:
+        look = _look_at_goal(ctx, grid, target, route[-1])
+        if look is not None:
+            route.append(look)
+    return route
+
+
+def _look_at_goal(
+    ctx: JobContext, grid: OccupancyGrid | None, target: Target, u: Array
+) -> Array | None:
+    """Actuations (9,) that turn the camera at `u` (9,) towards the perceived goal, keeping its
+    position (the joints only), when it looks more than `LOOK_MIN_DEG` away from it and the move
+    is clear in `grid`; None otherwise (a path's earlier configurations look along the path)."""
+    T = camera_of(u, DEFAULT_ARM)[0]
+    to_goal = np.asarray(target.position, float) - T[:3, 3]
+    angle = np.degrees(np.arccos(np.clip(T[:3, 2] @ to_goal / np.linalg.norm(to_goal), -1, 1)))
+    if angle < LOOK_MIN_DEG:
+        return None
+    turned, residual = look_ik(u, T[:3, 3], np.asarray(target.position, float), DEFAULT_ARM)
+    if residual > 0.01 or np.abs(turned - u)[:N_JOINTS].max() > MAX_BACKOFF_JOINT_RAD:
+        return None
+    if grid is not None and not _clear_move(ctx, grid, target, u, turned):
+        return None
+    return turned
 
 
 async def _check(
@@ -271,11 +330,27 @@ async def _check(
         ctx.request.goal, views, target.radius, np.asarray(target.position, float)
     )
     rep = decode_sighting(await ctx.call(PERCEPTION, "sight", payload, ctx.timeouts.detect))
-    verdict = assess(p_tip, final, target.radius, rep.sightings)
+    query = parse_query(ctx.request.goal)
+    verdict = assess(
+        p_tip,
+        final,
+        target.radius,
+        rep.sightings,
+        perceived=np.asarray(target.position, float),
+        round_goal=query.spec.shape in ("round", "any"),  # not a box, cylinder or elongated
+        cameras=[v.T_world_cam[:3, 3] for v in views],
+    )
     verdict.evidence["backoff_m"] = (
         None if back_tip is None else float(np.linalg.norm(back_tip - np.asarray(p_tip, float)))
     )
     return verdict
 
 
-__all__ = ["SUCCESS_TOLERANCE_M", "Verdict", "assess", "backoff_actuation", "final_check"]
+__all__ = [
+    "DONE_TOLERANCE_M",
+    "SUCCESS_TOLERANCE_M",
+    "Verdict",
+    "assess",
+    "backoff_actuation",
+    "final_check",
+]

@@ -43,10 +43,10 @@ CAM_AT = TIP + np.array([0.005, 0.0, 0.0])  # the camera 5 mm ahead of the tip
 
 
 def test_a_goal_located_within_2cm_ahead_is_done():
-    centre = TIP + np.array([0.015 + R, 0.0, 0.0])  # 1.5 cm off the surface
+    centre = TIP + np.array([0.012 + R, 0.0, 0.0])  # 1.2 cm off the surface
     v = assess(TIP, end_view(CAM_AT), R, [None, sighting(1, centre)])
     assert v.reached and v.reason == ""
-    assert abs(v.evidence["surface_gap_m"] - 0.015) < 1e-9 and v.evidence["ahead"]
+    assert abs(v.evidence["surface_gap_m"] - 0.012) < 1e-9 and v.evidence["ahead"]
     assert v.evidence["located_from"] == "backed_off"
 
 
@@ -58,7 +58,7 @@ def test_a_goal_seen_3_4cm_off_refuses_done_with_the_distance():
     assert gap > SUCCESS_TOLERANCE_M and not v.reached
     assert (
         v.reason
-        == f"goal seen {100 * gap:.1f} cm from the tip (more than 2 cm) in the final tip view"
+        == f"goal seen {100 * gap:.1f} cm from the tip (more than 1.5 cm) in the final tip view"
     )
 
 
@@ -96,7 +96,7 @@ def test_a_goal_filling_the_final_view_is_in_view_even_if_located_beside():
 
 
 def test_an_unclipped_final_view_locates_the_goal_without_backing_off():
-    centre = TIP + np.array([0.018 + R, 0.0, 0.0])
+    centre = TIP + np.array([0.013 + R, 0.0, 0.0])
     v = assess(TIP, end_view(CAM_AT), R, [sighting(0, centre), None])
     assert v.reached and v.evidence["located_from"] == "final"
 
@@ -118,3 +118,37 @@ def test_backing_off_translates_the_tip_along_its_axis(q, p, distance):
     assert np.allclose(u_back[6:], u[6:])  # the pressures stay: the soft shape is kept
     assert np.linalg.norm(T_back[:3, 3] - (T[:3, 3] - distance * T[:3, 2])) < 1e-3
     assert np.abs(T_back[:3, :3] - T[:3, :3]).max() < 1e-4
+
+
+def test_a_non_round_goal_is_held_to_its_bearing_not_its_size():
+    """A mug's silhouette size says little of its range (the perceived radius is its enclosing
+    sphere's): the sighting's ray must pass by the perceived centre, which the gap is then
+    measured to; a sighting whose ray misses it refuses DONE."""
+    perceived = TIP + np.array([0.012 + R, 0.0, 0.0])
+    back = CAM_AT - np.array([0.05, 0.0, 0.0])
+    far_on_the_line = TIP + np.array([0.09, 0.0, 0.0])  # the size-based range is wrong
+    v = assess(
+        TIP,
+        end_view(CAM_AT),
+        R,
+        [None, sighting(1, far_on_the_line)],
+        perceived=perceived,
+        round_goal=False,
+        cameras=[CAM_AT, back],
+    )
+    assert v.reached and abs(v.evidence["surface_gap_m"] - 0.012) < 1e-9
+    assert v.evidence["bearing_miss_m"] < 1e-9
+    aside = TIP + np.array([0.09, 0.15, 0.0])  # seen well off the located goal's line
+    v = assess(
+        TIP,
+        end_view(CAM_AT),
+        R,
+        [None, sighting(1, aside)],
+        perceived=perceived,
+        round_goal=False,
+        cameras=[CAM_AT, back],
+    )
+    assert not v.reached and "off the located goal's line" in v.reason
+    # a round goal keeps its size-based range: 9 cm away is refused
+    v = assess(TIP, end_view(CAM_AT), R, [None, sighting(1, far_on_the_line)], perceived=perceived)
+    assert not v.reached
