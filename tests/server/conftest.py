@@ -47,19 +47,27 @@ def client(settings: GatewaySettings) -> Iterator[TestClient]:
 
 
 @contextmanager
-def running_stack(tmp: Path, perception: int, planning: int, control: int) -> Iterator[Stack]:
-    """A whole stack (hub, gateway, workers, one PyBullet arm in `open`) on free loopback
-    ports, ready; stopped on exit."""
+def running_stack(
+    tmp: Path,
+    perception: int,
+    planning: int,
+    control: int,
+    scene: str = "open",
+    expose_truth: bool = False,
+) -> Iterator[Stack]:
+    """A whole stack (hub, gateway, workers, one PyBullet arm in `scene`, serving the
+    evaluation-only truth with `expose_truth`) on free loopback ports, ready; stopped on exit."""
     spec = StackSpec(
         hub_port=free_port(),
         http_port=free_port(),
         api_key=KEY,
         db_path=tmp / "jobs.db",
-        scene="open",
+        scene=scene,
         perception=perception,
         planning=planning,
         control=control,
         log_dir=tmp / "logs",
+        expose_truth=expose_truth,
     )
     st = Stack(spec).start()
     try:

@@ -8,35 +8,23 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import httpx
 import pytest
 
-from server.stack import Stack, StackSpec
-from tests.server.conftest import HEADERS, KEY, free_port
+from server.stack import Stack
+from tests.server.conftest import HEADERS, running_stack
 
 pytestmark = [pytest.mark.timeout(420), pytest.mark.slow]
 
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
-    tmp: Path = tmp_path_factory.mktemp("demo")
-    spec = StackSpec(
-        hub_port=free_port(),
-        http_port=free_port(),
-        api_key=KEY,
-        db_path=tmp / "jobs.db",
-        scene="clutter",
-        expose_truth=True,
-        log_dir=tmp / "logs",
-    )
-    st = Stack(spec).start()
-    try:
-        st.wait_ready(150)
+    # as `hyreach serve` starts it: one worker of each kind
+    with running_stack(
+        tmp_path_factory.mktemp("demo"), 1, 1, 1, scene="clutter", expose_truth=True
+    ) as st:
         yield st
-    finally:
-        st.stop()
 
 
 def test_the_demo_reach_ends_done_and_the_truth_agrees(stack: Stack) -> None:
