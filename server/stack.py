@@ -1,5 +1,6 @@
 """The embedded deployment: a zenoh hub, the gateway (uvicorn) and workers, each its own
 process, peers on loopback. `Stack` starts them, waits until the gateway sees every worker,
+supervises them (`check`: a dead child is reported and restarted, a bounded number of times)
 and stops them all (SIGINT, then SIGKILL after a grace period)."""
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -55,6 +57,8 @@ class StackSpec(BaseModel):
     log_dir: Path = Path("out/serve")
     arms: tuple[ArmSpec, ...] = ()
     expose_truth: bool = False
+    max_restarts: int = Field(3, ge=0, description="restarts of one child within the window")
+    restart_window_s: float = Field(60.0, gt=0)
 
     def arm_nodes(self) -> tuple[ArmSpec, ...]:
         return self.arms or (ArmSpec(id=self.arm_id, backend=self.backend),)
@@ -73,29 +77,73 @@ class Process:
     name: str
     popen: subprocess.Popen[bytes]
     log: Path
+    args: list[str] = field(default_factory=list)
+    env: dict[str, str] = field(default_factory=dict)
+    deaths: list[float] = field(default_factory=list)  # monotonic times, for the restart bound
+
+
+def _stderr(line: str) -> None:
+    print(f"hyreach serve: {line}", file=sys.stderr, flush=True)
+
+
+def describe_exit(code: int) -> str:
+    """`code 1`, or `code -9 (SIGKILL)` for a child a signal ended."""
+    if code < 0:
+        with contextlib.suppress(ValueError):
+            return f"code {code} ({signal.Signals(-code).name})"
+    return f"code {code}"
 
 
 @dataclass
 class Stack:
     spec: StackSpec
     procs: list[Process] = field(default_factory=list)
+    notify: Callable[[str], None] = _stderr  # one line per supervision event
+
+    def _popen(
+        self, log: Path, args: list[str], env: dict[str, str], mode: str
+    ) -> subprocess.Popen[bytes]:
+        with log.open(mode) as out:
+            return subprocess.Popen(
+                [sys.executable, *args],
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                env={**os.environ, **env},
+                start_new_session=True,  # Ctrl-C reaches the supervisor, which stops each child
+            )
 
     def _spawn(self, name: str, args: list[str], env: dict[str, str] | None = None) -> Process:
         self.spec.log_dir.mkdir(parents=True, exist_ok=True)
         log = self.spec.log_dir / f"{name}.log"
-        out = log.open("wb")
-        popen = subprocess.Popen(
-            [sys.executable, *args],
-            stdout=out,
-            stderr=subprocess.STDOUT,
-            stdin=subprocess.DEVNULL,
-            env={**os.environ, **(env or {})},
-            start_new_session=True,  # Ctrl-C reaches the supervisor, which stops each child
-        )
-        out.close()
-        p = Process(name, popen, log)
+        p = Process(name, self._popen(log, args, env or {}, "wb"), log, args, env or {})
         self.procs.append(p)
         return p
+
+    def check(self) -> None:
+        """Reap the children that died: each is reported (one line: which, its exit code) and
+        restarted, at most `max_restarts` times within `restart_window_s`; one more death
+        raises `StackError` with the reason (the caller stops the stack)."""
+        s = self.spec
+        for p in self.procs:
+            code = p.popen.poll()
+            if code is None:
+                continue
+            now = time.monotonic()
+            p.deaths = [t for t in p.deaths if now - t < s.restart_window_s] + [now]
+            n = len(p.deaths)
+            what = f"{p.name} (pid {p.popen.pid}) exited with {describe_exit(code)}"
+            if n > s.max_restarts:
+                self.notify(f"{what}; giving up")
+                raise StackError(
+                    f"{p.name} exited {n} times within {s.restart_window_s:.0f} s (last with "
+                    f"{describe_exit(code)}; at most {s.max_restarts} restarts); see {p.log}"
+                )
+            p.popen = self._popen(p.log, p.args, p.env, "ab")  # the log keeps the crash
+            self.notify(
+                f"{what}; restarted as pid {p.popen.pid} "
+                f"({n}/{s.max_restarts} within {s.restart_window_s:.0f} s)"
+            )
 
     def worker_args(self, kind: str, wid: str) -> list[str]:
         args = [

@@ -1,6 +1,9 @@
 """`hyreach serve`: the embedded deployment (zenoh hub, gateway, a worker of each kind and a
-simulated arm, each its own process, peers on loopback); Ctrl-C stops it cleanly. With
-`--reach TEXT` it runs that reach once everything is up, prints the result and stops."""
+simulated arm, each its own process, peers on loopback); Ctrl-C stops it cleanly. It
+supervises its children: a dead one is reported and restarted, at most `--max-restarts` times
+within `--restart-window` s, after which the whole stack stops and exits non-zero with the
+reason. With `--reach TEXT` it runs that reach once everything is up, prints the result and
+stops."""
 
 from __future__ import annotations
 
@@ -12,9 +15,12 @@ import signal
 import sys
 import threading
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from clients.cli.reach_commands import STATE_FILE, _print_summary, add_reach_arguments, run_reach
+
+if TYPE_CHECKING:
+    from server.stack import Stack
 
 
 def _write_state(url: str, key: str) -> None:
@@ -22,6 +28,37 @@ def _write_state(url: str, key: str) -> None:
     fd = os.open(STATE_FILE, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     with os.fdopen(fd, "w") as f:
         json.dump({"url": url, "api_key": key}, f)
+
+
+def _supervise(stack: Stack, stop: threading.Event, done: threading.Event | None = None) -> None:
+    """Check the children twice a second until `stop` (or `done`) is set; a child past its
+    restart bound raises `StackError`."""
+    while not stop.wait(0.5) and not (done is not None and done.is_set()):
+        stack.check()
+
+
+def _reach_in_thread(
+    ns: argparse.Namespace, stack: Stack, stop: threading.Event
+) -> dict[str, Any] | None:
+    """Run the one-shot reach in a thread while this one supervises the stack; None when
+    interrupted (Ctrl-C)."""
+    done = threading.Event()
+    out: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            out["summary"] = run_reach(ns)
+        except BaseException as exc:  # re-raised in the supervising thread
+            out["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=run, name="reach", daemon=True).start()
+    _supervise(stack, stop, done)
+    if "error" in out:
+        raise out["error"]
+    summary: dict[str, Any] | None = out.get("summary")
+    return summary
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -41,6 +78,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         perception=args.perception,
         log_dir=Path(args.logs),
         expose_truth=args.expose_truth,
+        max_restarts=args.max_restarts,
+        restart_window_s=args.restart_window,
     )
     stack = Stack(spec)
     stop = threading.Event()
@@ -75,13 +114,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
                     "scene": scene,
                 }
             )
-            summary = run_reach(ns)
+            summary = _reach_in_thread(ns, stack, stop)
+            if summary is None:
+                return 130  # interrupted
             if args.json:
                 print(json.dumps(summary, indent=2))
             else:
                 _print_summary(summary)
             return 0 if summary.get("state") == "DONE" else 1
-        stop.wait()
+        _supervise(stack, stop)
         return 0
     finally:
         stack.stop()
@@ -105,6 +146,13 @@ def add_parsers(sub: Any) -> None:
         help="evaluation only: the arm also serves the simulator-truth verb (for scoring)",
     )
     s.add_argument("--ready-timeout", type=float, default=180.0, help="s")
+    s.add_argument(
+        "--max-restarts",
+        type=int,
+        default=3,
+        help="restarts of one dead child within --restart-window; one more death stops the stack",
+    )
+    s.add_argument("--restart-window", type=float, default=60.0, help="s")
     s.add_argument("--reach", default=None, metavar="TEXT", help="run this reach, print, stop")
     add_reach_arguments(s)
     s.set_defaults(func=cmd_serve)

@@ -11,10 +11,13 @@ from typing import Any
 
 
 def _settings(args: argparse.Namespace) -> Any:
-    from workers.runtime.session import ZenohSettings
+    """Zenoh settings from the flags; listening: `--listen`, else `HYREACH_ZENOH__LISTEN`, else
+    127.0.0.1 only."""
+    from workers.runtime.session import ZenohSettings, listen_from_env
 
     connect = tuple(args.connect) if args.connect else ZenohSettings().connect
-    return ZenohSettings(mode=args.mode, connect=connect, listen=tuple(args.listen or ()))
+    listen = tuple(args.listen) if args.listen else listen_from_env()
+    return ZenohSettings(mode=args.mode, connect=connect, listen=listen)
 
 
 def _wait_for_signal() -> None:
@@ -146,7 +149,13 @@ def add_parsers(sub: Any) -> None:
         default=None,
         help=f"zenoh endpoint to connect to (repeatable; default {DEFAULT_HUB})",
     )
-    w.add_argument("--listen", action="append", default=None, help="zenoh endpoint to listen on")
+    w.add_argument(
+        "--listen",
+        action="append",
+        default=None,
+        help="zenoh endpoint to listen on (repeatable; default HYREACH_ZENOH__LISTEN, else "
+        "tcp/127.0.0.1:0: loopback only)",
+    )
     w.set_defaults(func=cmd_worker)
     lv = sub.add_parser("live", help="exit 0 when a worker's liveliness token is up")
     lv.add_argument("kind", help="worker kind (perception, planning, control, arm)")

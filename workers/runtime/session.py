@@ -1,16 +1,20 @@
 """Zenoh session settings. The embedded default is peers on loopback: workers and the gateway
-connect to a hub endpoint on 127.0.0.1 (the gateway, or `hyreach zenoh-hub`, listens there);
-with docker-compose the same settings point at a `zenohd` router."""
+connect to a hub endpoint on 127.0.0.1 (the gateway, or `hyreach zenoh-hub`, listens there)
+and listen on 127.0.0.1 only (zenoh's own default is every interface); with docker-compose
+the same settings point at a `zenohd` router."""
 
 from __future__ import annotations
 
 import json
+import os
 from typing import Literal
 
 import zenoh
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 DEFAULT_HUB = "tcp/127.0.0.1:7447"
+LOOPBACK_LISTEN = "tcp/127.0.0.1:0"
+LISTEN_ENV = "HYREACH_ZENOH__LISTEN"
 
 
 class ZenohSettings(BaseModel):
@@ -20,13 +24,17 @@ class ZenohSettings(BaseModel):
 
     mode: Literal["peer", "client", "router"] = "peer"
     connect: tuple[str, ...] = (DEFAULT_HUB,)
-    listen: tuple[str, ...] = ()
+    listen: tuple[str, ...] | None = Field(
+        None,
+        description=f"None: {LOOPBACK_LISTEN} for a peer or router (loopback only, any port), "
+        "nothing for a client; () listens nowhere",
+    )
     multicast_scouting: bool = Field(False, description="off: loopback setups connect explicitly")
 
     @field_validator("connect", "listen")
     @classmethod
-    def _endpoints(cls, v: tuple[str, ...]) -> tuple[str, ...]:
-        for e in v:
+    def _endpoints(cls, v: tuple[str, ...] | None) -> tuple[str, ...] | None:
+        for e in v or ():
             if "/" not in e:
                 raise ValueError(f"endpoint {e!r} must look like tcp/HOST:PORT")
         return v
@@ -37,9 +45,28 @@ class ZenohSettings(BaseModel):
         c.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
         if self.connect:
             c.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
-        if self.listen:
-            c.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
+        c.insert_json5("listen/endpoints", json.dumps(list(self.listen_endpoints())))
         return c
+
+    def listen_endpoints(self) -> tuple[str, ...]:
+        """Where this session listens: `listen`, or loopback only when unset."""
+        if self.listen is not None:
+            return self.listen
+        return () if self.mode == "client" else (LOOPBACK_LISTEN,)
+
+
+def listen_from_env() -> tuple[str, ...] | None:
+    """`HYREACH_ZENOH__LISTEN` (a JSON list of endpoints, the gateway's setting), or None."""
+    raw = os.environ.get(LISTEN_ENV)
+    if raw is None or not raw.strip():
+        return None
+    try:
+        value = json.loads(raw)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{LISTEN_ENV} must be a JSON list of endpoints, got {raw!r}") from e
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ValueError(f"{LISTEN_ENV} must be a JSON list of endpoints, got {raw!r}")
+    return tuple(value)
 
 
 def open_session(settings: ZenohSettings | None = None) -> zenoh.Session:
