@@ -24,7 +24,10 @@ import numpy as np
 from websockets.asyncio.client import connect
 
 from bench.report import machine_line, pct, write_section
+from server.fleet import NEEDED
 from server.stack import Stack, StackSpec
+from workers.runtime.node import token_key
+from workers.runtime.session import ZenohSettings, open_session
 
 KEY = "bench-key-0123456789"
 H = {"X-API-Key": KEY}
@@ -183,12 +186,23 @@ def load_bench(clients: int, per_client: int, tmp: Path) -> str:
                     break
             except httpx.HTTPError:
                 time.sleep(0.1)
+        # POST /reach needs a live worker of every kind: liveliness tokens stand in for them
+        # (they serve no verb; the jobs name arms that are not live and end FAILED at once)
+        session = open_session(ZenohSettings(connect=(spec.endpoint,), listen=()))
+        tokens = [session.liveliness().declare_token(token_key(k, "standin")) for k in NEEDED]
+        for _ in range(100):
+            if httpx.get(f"{spec.url}/readyz", timeout=1).status_code == 200:
+                break
+            time.sleep(0.1)
         asyncio.run(_load(spec.url, 10, 5))  # warm up
         runs = []
         for period in (2.0, 1.0, 0.0):
             t0 = time.perf_counter()
             post, get, errors = asyncio.run(_load(spec.url, clients, per_client, period))
             runs.append((period, post, get, errors, time.perf_counter() - t0))
+        for t in tokens:
+            t.undeclare()
+        session.close()
     finally:
         st.stop()
     lines = [

@@ -1,13 +1,16 @@
-"""`python -m server [--host H] [--port P]`: the gateway under uvicorn, settings from the
-environment (HYREACH_API_KEY is required)."""
+"""`python -m server [--host H] [--port P]`: the gateway under uvicorn (`server_config`: a
+half-sent request is dropped), settings from the environment (HYREACH_API_KEY is required)."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 
 import uvicorn
 
 from server.app import create_app
+from server.limits import server_config
+from server.settings import GatewaySettings
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -15,9 +18,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
     args = p.parse_args(argv)
-    uvicorn.run(
-        create_app(), host=args.host, port=args.port, log_level="warning", ws_ping_interval=20.0
-    )
+    settings = GatewaySettings()
+    server = uvicorn.Server(server_config(create_app(settings), settings, args.host, args.port))
+    server.run()
+    if not server.started:  # as uvicorn.run: the port taken, the lifespan failed
+        sys.exit(3)
 
 
 if __name__ == "__main__":

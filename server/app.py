@@ -72,6 +72,9 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         "route but /healthz and /readyz needs the X-API-Key header (WebSocket: the header or "
         "?api_key=).",
         lifespan=lifespan,
+        openapi_url=None,  # served below behind the key; no /docs or /redoc pages
+        docs_url=None,
+        redoc_url=None,
     )
     app.state.metrics = Metrics()
     keyed = [Depends(require_key)]
@@ -95,6 +98,11 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         data = generate_latest(request.app.state.metrics.registry)
         return Response(data, media_type=CONTENT_TYPE_LATEST)
 
+    @app.get("/openapi.json", dependencies=keyed, include_in_schema=False)
+    async def openapi_document() -> JSONResponse:
+        """This document (as committed in openapi/ by `hyreach openapi`)."""
+        return JSONResponse(app.openapi())
+
     @app.exception_handler(RequestValidationError)
     async def bad_input(request: Request, exc: RequestValidationError) -> JSONResponse:
         errors = [
@@ -116,7 +124,7 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         return JSONResponse({"detail": exc.detail}, exc.status_code, headers=headers)
 
     app.add_middleware(Measure)
-    app.add_middleware(BodyLimit, max_bytes=cfg.max_body_bytes)
+    app.add_middleware(BodyLimit, max_bytes=cfg.max_body_bytes, timeout_s=cfg.body_timeout_s)
     return app
 
 

@@ -20,6 +20,7 @@ from workers.runtime.node import verb_key
 
 T = TypeVar("T")
 TOKENS = "hyreach/workers/**"
+NEEDED = ("perception", "planning", "control", "arm")  # the worker kinds every reach calls
 FailoverFn = Callable[[str, str, str], None]  # (kind, lost worker id, why)
 
 
@@ -63,6 +64,11 @@ class Fleet:
     def is_live(self, kind: str, wid: str) -> bool:
         with self._lock:
             return wid in self._alive.get(kind, ())
+
+    def missing(self, kinds: tuple[str, ...] = NEEDED) -> list[str]:
+        """The kinds of `kinds` (every kind a reach needs) with no live worker."""
+        with self._lock:
+            return [k for k in kinds if not self._alive.get(k)]
 
     def close(self) -> None:
         self._sub.undeclare()

@@ -220,6 +220,9 @@ class Health(BaseModel):
 
     status: Literal["ok", "not_ready"]
     checks: dict[str, bool] = Field(default_factory=dict)
+    missing: list[str] = Field(
+        default_factory=list, description="worker kinds a reach needs with no live worker"
+    )
 
 
 class ErrorBody(BaseModel):

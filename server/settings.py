@@ -39,6 +39,12 @@ class GatewaySettings(BaseSettings):
     api_key: SecretStr = Field(min_length=8, description="required on every route but health")
     db_path: Path = Path("out/gateway/hyreach.db")
     max_body_bytes: int = Field(16 * 1024, ge=256, le=1024 * 1024)
+    header_timeout_s: float = Field(
+        5.0, gt=0, le=120, description="a request's headers must be in by then, or it is dropped"
+    )
+    body_timeout_s: float = Field(
+        10.0, gt=0, le=600, description="longest wait for the next part of a body (then 408)"
+    )
     max_queued_per_arm: int = Field(8, ge=1, le=1000)
     page_limit_max: int = Field(200, ge=1)
     zenoh: ZenohSettings = Field(default_factory=ZenohSettings)

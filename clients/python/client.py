@@ -1,10 +1,12 @@
 """Sync and async clients of the gateway. Jobs and events come back as the gateway's own
 schemas (`server.schemas`); `events()` reconnects with `?after=` the last sequence number
-seen, so a dropped stream loses nothing and repeats nothing."""
+seen, so a dropped stream loses nothing and repeats nothing, backing off exponentially while
+the gateway is unreachable, up to a deadline."""
 
 from __future__ import annotations
 
 import asyncio
+import json
 import time
 from collections.abc import AsyncIterator, Iterator
 from typing import Any
@@ -18,7 +20,9 @@ from server.schemas import JobPage, ReachEvent, ReachJob, ReachOptions, ReachReq
 
 __all__ = ["AsyncHyReachClient", "GatewayError", "HyReachClient", "ReachJob"]
 TERMINAL = {"DONE", "FAILED", "CANCELLED"}
-WS_POLICY = 1008
+WS_POLICY, WS_NORMAL = 1008, 1000
+FIRST_BACKOFF_S, MAX_BACKOFF_S = 0.25, 5.0
+EVENTS_DEADLINE_S = 60.0
 
 
 class GatewayError(HyReachError):
@@ -47,6 +51,31 @@ def _request(goal: str, arm_id: str, scene: str | None, seed: int, options: dict
 
 def _ws_url(base: str, job_id: str, after: int) -> str:
     return base.replace("http", "ws", 1).rstrip("/") + f"/reach/{job_id}/events?after={after}"
+
+
+class _Backoff:
+    """Waits between reconnections: `FIRST_BACKOFF_S` doubling up to `MAX_BACKOFF_S`, until
+    `deadline` s have passed since the first failure after the last event received."""
+
+    def __init__(self, job_id: str, deadline: float) -> None:
+        self.job_id, self.deadline = job_id, deadline
+        self.failures, self.since = 0, 0.0
+
+    def reset(self) -> None:
+        self.failures = 0
+
+    def delay(self) -> float:
+        """Seconds to wait before the next try; `GatewayError` once past the deadline."""
+        now = time.monotonic()
+        if self.failures == 0:
+            self.since = now
+        left = self.deadline - (now - self.since)
+        if left <= 0:
+            raise GatewayError(
+                0, f"event stream of {self.job_id} lost for {self.deadline:g} s; giving up"
+            )
+        self.failures += 1
+        return min(MAX_BACKOFF_S, FIRST_BACKOFF_S * 2 ** (self.failures - 1), left)
 
 
 class HyReachClient:
@@ -115,12 +144,19 @@ class HyReachClient:
                 raise TimeoutError(f"job {job_id} still {job.state.value} after {timeout:.0f} s")
             time.sleep(poll)
 
-    def events(self, job_id: str, after: int = 0, retries: int = 5) -> Iterator[ReachEvent]:
-        """The job's events after `after`, live, until its final event (reconnecting on a
-        dropped connection from the last event seen)."""
+    def events(
+        self, job_id: str, after: int = 0, deadline: float = EVENTS_DEADLINE_S
+    ) -> Iterator[ReachEvent]:
+        """The job's events after `after`, live, until its final event; nothing more (and no
+        wait) when the job has already ended with no event after `after`. A dropped stream or
+        an unreachable gateway (restarting, say) is retried from the last event seen, waiting
+        0.25 s, then twice as long each time up to 5 s, until `deadline` seconds (default 60)
+        have passed since the first failure after the last event received; then
+        `GatewayError` (status 0). A refusal (the key, an unknown job, a bad `after`) raises
+        `GatewayError` at once."""
         from websockets.sync.client import connect
 
-        last, failures = after, 0
+        last, backoff = after, _Backoff(job_id, deadline)
         while True:
             try:
                 with connect(
@@ -128,19 +164,21 @@ class HyReachClient:
                 ) as ws:
                     for text in ws:
                         ev = ReachEvent.model_validate_json(text)
-                        last, failures = ev.seq, 0
+                        last = ev.seq
+                        backoff.reset()
                         yield ev
                         if ev.type == "final":
                             return
-                # closed before the final event (a restarting gateway): reconnect
+                if ws.close_code == WS_NORMAL:  # the job has ended: nothing after `last`
+                    return
+                # closed otherwise before the final event (a restarting gateway): reconnect
             except ConnectionClosed as exc:
                 _closed(exc)
-            except (OSError, InvalidStatus):
+            except InvalidStatus as exc:
+                _refused(exc)
+            except OSError:
                 pass
-            failures += 1
-            if failures > retries:
-                raise GatewayError(0, f"event stream of {job_id} lost {retries} times")
-            time.sleep(min(2.0, 0.2 * 2**failures))
+            time.sleep(backoff.delay())
 
 
 def _closed(exc: ConnectionClosed) -> None:
@@ -149,6 +187,17 @@ def _closed(exc: ConnectionClosed) -> None:
         raise GatewayError(401, rcvd.reason or "missing or invalid API key") from None
     if rcvd is not None and rcvd.code in (4400, 4404):
         raise GatewayError(rcvd.code - 4000, rcvd.reason) from None
+
+
+def _refused(exc: InvalidStatus) -> None:
+    """A handshake answered 4xx (a bad `after`, say) is final; anything else is retried."""
+    r = exc.response
+    if 400 <= r.status_code < 500 and r.status_code != 429:
+        try:
+            detail = json.loads(r.body or b"{}").get("detail", "")
+        except ValueError:
+            detail = (r.body or b"").decode(errors="replace")
+        raise GatewayError(r.status_code, detail or r.reason_phrase) from None
 
 
 class AsyncHyReachClient:
@@ -193,9 +242,10 @@ class AsyncHyReachClient:
         return dict(_check(await self._http.get("/workers"))["workers"])
 
     async def events(
-        self, job_id: str, after: int = 0, retries: int = 5
+        self, job_id: str, after: int = 0, deadline: float = EVENTS_DEADLINE_S
     ) -> AsyncIterator[ReachEvent]:
-        last, failures = after, 0
+        """As `HyReachClient.events`: the same end, backoff and `deadline`."""
+        last, backoff = after, _Backoff(job_id, deadline)
         while True:
             try:
                 async with websockets.connect(
@@ -203,16 +253,18 @@ class AsyncHyReachClient:
                 ) as ws:
                     async for text in ws:
                         ev = ReachEvent.model_validate_json(text)
-                        last, failures = ev.seq, 0
+                        last = ev.seq
+                        backoff.reset()
                         yield ev
                         if ev.type == "final":
                             return
-                # closed before the final event (a restarting gateway): reconnect
+                if ws.close_code == WS_NORMAL:  # the job has ended: nothing after `last`
+                    return
+                # closed otherwise before the final event (a restarting gateway): reconnect
             except ConnectionClosed as exc:
                 _closed(exc)
-            except (OSError, InvalidStatus):
+            except InvalidStatus as exc:
+                _refused(exc)
+            except OSError:
                 pass
-            failures += 1
-            if failures > retries:
-                raise GatewayError(0, f"event stream of {job_id} lost {retries} times")
-            await asyncio.sleep(min(2.0, 0.2 * 2**failures))
+            await asyncio.sleep(backoff.delay())

@@ -1,6 +1,8 @@
-"""The job manager: accepts reaches, runs one at a time per arm (others wait, a bounded
-queue), cancels, stops arms, and closes every job with one final event. No job outlives the
-job timeout; a gateway start turns jobs left running into FAILED("interrupted")."""
+"""The job manager: accepts reaches (only while a worker of every kind a reach needs is live),
+runs one at a time per arm (others wait, a bounded queue), cancels, stops arms, and closes
+every job with one final event. A cancelled or timed-out reach hands its arm on only once the
+arm node has confirmed that its motion ended. No job outlives the job timeout; a gateway start
+turns jobs left running into FAILED("interrupted")."""
 
 from __future__ import annotations
 
@@ -8,9 +10,11 @@ import asyncio
 import logging
 import uuid
 from collections import Counter, defaultdict
+from collections.abc import Awaitable
+from typing import Any, TypeVar
 
 from hyreach.errors import HyReachError
-from hyreach.wire import pack
+from hyreach.wire import WireError, pack, unpack
 from server.events import EventBus
 from server.fleet import Fleet
 from server.metrics import Metrics
@@ -23,6 +27,8 @@ from workers.runtime.client import RemoteError, WorkerUnavailableError
 from workers.runtime.node import verb_key
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
+ARM_SETTLE_S = 5.0  # s: longest wait for an arm node to confirm its motion ended
 
 
 class QueueFullError(HyReachError):
@@ -31,6 +37,10 @@ class QueueFullError(HyReachError):
 
 class IdempotencyConflictError(HyReachError):
     """The idempotency key was used before with a different request."""
+
+
+class MissingWorkersError(HyReachError):
+    """No live worker of a kind every reach needs."""
 
 
 class JobManager:
@@ -85,6 +95,12 @@ class JobManager:
                         f"idempotency key {key!r} was used for a different request (job {old.id})"
                     )
                 return old, False
+        missing = self.fleet.missing()
+        if missing:
+            raise MissingWorkersError(
+                f"no live {', '.join(missing)} worker: a reach needs a live perception, "
+                "planning, control and arm worker; retry when GET /readyz is 200"
+            )
         arm = request.arm_id
         if self._waiting[arm] >= self.settings.max_queued_per_arm:
             raise QueueFullError(
@@ -110,7 +126,12 @@ class JobManager:
                     self._waiting[arm] -= 1
                     self._active[arm] = job_id
                     self._contexts[job_id] = ctx
-                    result = await asyncio.wait_for(run_reach(ctx), self.settings.timeouts.job)
+                    try:
+                        result = await asyncio.wait_for(run_reach(ctx), self.settings.timeouts.job)
+                    except (asyncio.CancelledError, TimeoutError):
+                        # the next reach gets the arm once its node says the motion has ended
+                        await _to_the_end(self._halt_arm(arm, ARM_SETTLE_S))
+                        raise
                 state = JobState.DONE if result.reached else JobState.FAILED
                 reason = result.reason
             finally:
@@ -124,7 +145,6 @@ class JobManager:
             reason = why
         except TimeoutError:
             reason = f"timed out after {self.settings.timeouts.job:.0f} s"
-            await self._halt_arm(arm)
         except ReachFailedError as exc:
             reason = str(exc)
         except WorkerUnavailableError as exc:
@@ -168,16 +188,15 @@ class JobManager:
 
     async def cancel(self, job_id: str, why: str = "cancelled by operator") -> StoredJob | None:
         """Cancel a queued or running job: its arm's motion is halted at the next control
-        step; waits (briefly) until the job has its final state."""
+        step (by the job itself, which frees the arm once the arm node confirms the motion
+        ended); waits (briefly) until the job has its final state."""
         job = self.store.get(job_id)
         if job is None or job.state.terminal or job_id not in self._tasks:
             return job
         task = self._tasks[job_id]
         self._why_cancelled[job_id] = why
-        if self._active.get(job.request.arm_id) == job_id:
-            await self._halt_arm(job.request.arm_id)
         task.cancel()
-        await asyncio.wait({task}, timeout=5.0)
+        await asyncio.wait({task}, timeout=5.0 + ARM_SETTLE_S)
         return self.store.get(job_id)
 
     async def stop_arm(self, arm_id: str) -> StopReply:
@@ -189,30 +208,52 @@ class JobManager:
             self._why_cancelled[job_id] = "arm stopped by operator"
             task = self._tasks[job_id]
             task.cancel()
-            await asyncio.wait({task}, timeout=5.0)
+            await asyncio.wait({task}, timeout=5.0 + ARM_SETTLE_S)
         return StopReply(
             arm_id=arm_id, job_id=job_id, control_workers_stopped=n, arm_stopped=arm_ok
         )
 
-    async def _halt_arm(self, arm_id: str) -> tuple[int, bool]:
-        """Every live control worker stops executing on `arm_id`, then the arm stops; returns
-        (control workers that answered, whether the arm answered)."""
+    async def _halt_arm(self, arm_id: str, settle_s: float = 0.0) -> tuple[int, bool]:
+        """Every live control worker stops executing on `arm_id`, then the arm stops; with
+        `settle_s` the arm node answers once its motion has ended (waiting at most that long).
+        Returns (control workers that answered, whether the arm answered, and settling, said
+        it is idle)."""
         controls = self.fleet.live(CONTROL)[CONTROL]
         asks = [(verb_key(CONTROL, w, "stop"), pack("stop", {"arm_id": arm_id})) for w in controls]
         answers = await asyncio.gather(*(asyncio.to_thread(self._ask, k, p) for k, p in asks))
         arm_ok = False
         if self.fleet.is_live(ARM, arm_id):
-            arm_ok = await asyncio.to_thread(
-                self._ask, verb_key(ARM, arm_id, "stop"), pack("stop", {})
+            wait = {"wait_s": settle_s} if settle_s > 0 else {}
+            reply = await asyncio.to_thread(
+                self._ask, verb_key(ARM, arm_id, "stop"), pack("stop", wait), 3.0 + settle_s
             )
-        return sum(answers), arm_ok
+            arm_ok = reply is not None and (settle_s <= 0 or bool(reply.get("idle")))
+            if not arm_ok and settle_s > 0:
+                log.warning("arm %s did not confirm it stopped within %.0f s", arm_id, settle_s)
+        return sum(a is not None for a in answers), arm_ok
 
-    def _ask(self, key: str, payload: bytes, timeout: float = 3.0) -> bool:
+    def _ask(self, key: str, payload: bytes, timeout: float = 3.0) -> dict[str, Any] | None:
+        """The body of the first reply from `key` ({} when not a frame); None: no answer."""
         for r in self.fleet.session.get(key, payload=payload, timeout=timeout):
             if r.ok is not None:
-                return True
-        return False
+                try:
+                    return dict(unpack(r.ok.payload.to_bytes())[1])
+                except WireError:
+                    return {}
+        return None
 
     def running(self) -> dict[str, str]:
         """Arm id -> the job running on it."""
         return dict(self._active)
+
+
+async def _to_the_end(aw: Awaitable[T]) -> T:
+    """Await `aw` to its end even when the awaiting task is cancelled again meanwhile (the
+    caller re-raises the cancellation it is handling)."""
+    task = asyncio.ensure_future(aw)
+    while True:
+        try:
+            return await asyncio.shield(task)
+        except asyncio.CancelledError:
+            if task.done():
+                return task.result()

@@ -1,4 +1,5 @@
-"""GET /healthz (the process is up) and GET /readyz (store and zenoh usable); no key."""
+"""GET /healthz (the process is up) and GET /readyz (store and zenoh usable, and a live worker
+of every kind a reach needs: 503 naming the kinds missing otherwise); no key."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ from fastapi import APIRouter
 from fastapi.responses import JSONResponse
 
 from server.deps import GatewayDep
+from server.fleet import NEEDED
 from server.schemas import Health
 
 router = APIRouter(tags=["health"])
@@ -23,8 +25,9 @@ async def readyz(gw: GatewayDep) -> JSONResponse:
         gw.store.page(0, 1)
     except Exception:  # any store failure means not ready
         checks["store"] = False
-    for kind in ("perception", "planning", "control", "arm"):
-        checks[f"workers.{kind}"] = bool(gw.fleet.live(kind)[kind])
-    ok = checks["store"] and checks["zenoh"]
-    body = Health(status="ok" if ok else "not_ready", checks=checks)
+    missing = gw.fleet.missing()
+    for kind in NEEDED:
+        checks[f"workers.{kind}"] = kind not in missing
+    ok = checks["store"] and checks["zenoh"] and not missing
+    body = Health(status="ok" if ok else "not_ready", checks=checks, missing=missing)
     return JSONResponse(body.model_dump(), status_code=200 if ok else 503)

@@ -7,12 +7,19 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Path, Query, Response
 
 from server.deps import GatewayDep, job_view
-from server.orchestrator import IdempotencyConflictError, QueueFullError
+from server.orchestrator import IdempotencyConflictError, MissingWorkersError, QueueFullError
 from server.schemas import ErrorBody, JobPage, JobState, ReachJob, ReachRequest
 
 router = APIRouter(prefix="/reach", tags=["reach"])
 JobId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$", description="job id")]
 ERRORS: dict[int | str, dict[str, Any]] = {401: {"model": ErrorBody}, 404: {"model": ErrorBody}}
+RETRY_AFTER_S = 10
+RETRY_AFTER = {
+    "Retry-After": {
+        "description": "seconds to wait before trying again",
+        "schema": {"type": "integer"},
+    }
+}
 
 
 @router.post(
@@ -23,19 +30,32 @@ ERRORS: dict[int | str, dict[str, Any]] = {401: {"model": ErrorBody}, 404: {"mod
         200: {"model": ReachJob, "description": "the job of a known idempotency key"},
         400: {"model": ErrorBody, "description": "the body is not JSON"},
         409: {"model": ErrorBody},
+        408: {"model": ErrorBody, "description": "the body did not arrive in time"},
         413: {"model": ErrorBody, "description": "the body is over the limit"},
-        429: {"model": ErrorBody},
+        429: {
+            "model": ErrorBody,
+            "description": "too many reaches wait for this arm",
+            "headers": RETRY_AFTER,
+        },
+        503: {
+            "model": ErrorBody,
+            "description": "no live worker of a kind every reach needs (named)",
+            "headers": RETRY_AFTER,
+        },
         401: {"model": ErrorBody},
     },
 )
 async def submit(body: ReachRequest, gw: GatewayDep, response: Response) -> ReachJob:
     """Accept a reach; it runs in the background. Follow it at `url` or `events_url`."""
+    retry = {"Retry-After": str(RETRY_AFTER_S)}
     try:
         job, created = gw.manager.submit(body)
     except IdempotencyConflictError as exc:
         raise HTTPException(409, str(exc)) from None
     except QueueFullError as exc:
-        raise HTTPException(429, str(exc)) from None
+        raise HTTPException(429, str(exc), headers=retry) from None
+    except MissingWorkersError as exc:
+        raise HTTPException(503, str(exc), headers=retry) from None
     if created:
         gw.metrics.submitted.inc()
     else:

@@ -156,7 +156,11 @@ def test_a_dead_child_is_restarted_until_the_bound(serve: Serve) -> None:
     assert "<defunct>" not in serve.children()
     _until(lambda: _workers(serve).get("planning") == ["p1"], 60, "p1 live again")
     ready = httpx.get(f"{serve.url}/readyz", timeout=5)
-    assert ready.status_code == 200 and ready.json()["checks"]["workers.planning"], ready.text
+    # this stack runs no perception or control worker, so /readyz is 503 naming those kinds;
+    # the planning worker is live again
+    body = ready.json()
+    assert body["checks"]["workers.planning"] and "planning" not in body["missing"], ready.text
+    assert ready.status_code == (200 if not body["missing"] else 503)
     lines = [ln for ln in serve.log().splitlines() if "planning-p1" in ln]
     assert len(lines) == 1 and f"pid {old.pid}" in lines[0] and "-9 (SIGKILL)" in lines[0], lines
     # three restarts within the minute are allowed (the default bound); the fourth death ends it

@@ -1,8 +1,10 @@
-"""A real zenoh hub on a free loopback port and gateway settings with a throwaway store."""
+"""A real zenoh hub on a free loopback port, gateway settings with a throwaway store, and
+liveliness tokens standing in for a worker of each kind a reach needs."""
 
 from __future__ import annotations
 
 import socket
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -14,7 +16,8 @@ from fastapi.testclient import TestClient
 
 from server.app import create_app
 from server.settings import GatewaySettings
-from server.stack import Stack, StackSpec
+from server.stack import KINDS, Stack, StackSpec
+from workers.runtime.node import token_key
 from workers.runtime.session import ZenohSettings, hub_settings, open_session
 
 KEY = "test-key-0123456789"
@@ -40,9 +43,41 @@ def settings(tmp_path: Path, hub: tuple[zenoh.Session, ZenohSettings]) -> Gatewa
     return GatewaySettings(api_key=KEY, db_path=tmp_path / "jobs.db", zenoh=hub[1])
 
 
+@contextmanager
+def stub_workers(
+    session: zenoh.Session, wid: str = "stub", kinds: tuple[str, ...] = KINDS
+) -> Iterator[dict[str, zenoh.LivelinessToken]]:
+    """A liveliness token for each of `kinds` (every kind a reach needs), as if worker `wid`
+    of it were up (it serves no verb); pop and undeclare one to take that kind away."""
+    tokens = {k: session.liveliness().declare_token(token_key(k, wid)) for k in kinds}
+    try:
+        yield tokens
+    finally:
+        for t in tokens.values():
+            t.undeclare()
+
+
 @pytest.fixture()
-def client(settings: GatewaySettings) -> Iterator[TestClient]:
+def stubs(hub: tuple[zenoh.Session, ZenohSettings]) -> Iterator[dict[str, zenoh.LivelinessToken]]:
+    with stub_workers(hub[0]) as tokens:
+        yield tokens
+
+
+def wait_workers(client: TestClient, timeout: float = 10.0) -> None:
+    """Until the gateway sees a worker of every kind a reach needs."""
+    fleet = client.app.state.gateway.fleet  # type: ignore[attr-defined]
+    t0 = time.time()
+    while not all(fleet.live(k)[k] for k in KINDS) and time.time() - t0 < timeout:
+        time.sleep(0.02)
+    assert all(fleet.live(k)[k] for k in KINDS), f"the gateway sees only {fleet.live()}"
+
+
+@pytest.fixture()
+def client(
+    settings: GatewaySettings, stubs: dict[str, zenoh.LivelinessToken]
+) -> Iterator[TestClient]:
     with TestClient(create_app(settings)) as c:
+        wait_workers(c)
         yield c
 
 

@@ -1,14 +1,22 @@
-"""REST routes: the key on every route but health, clear 4xx for bad input, bounded bodies,
-idempotency, paging; jobs on an arm that is not live end FAILED with that reason."""
+"""REST routes: the key on every route but health (the API document and its pages too),
+clear 4xx for bad input, bounded bodies (chunked ones too), idempotency, paging, a full queue
+429 with Retry-After; jobs on an arm that is not live end FAILED with that reason; without a
+live worker of every kind a reach needs, /readyz and POST /reach are 503 naming it."""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
+import zenoh
 from fastapi.testclient import TestClient
 
-from tests.server.conftest import HEADERS
+from server.app import create_app
+from server.settings import GatewaySettings
+from tests.server.conftest import HEADERS, KEY, wait_workers
+from workers.runtime.session import ZenohSettings
 
 ROUTES = [
     ("post", "/reach", {"goal": "the red apple"}),
@@ -88,6 +96,19 @@ def test_bodies_are_bounded(client: TestClient) -> None:
     assert r.status_code == 413
 
 
+def test_chunked_bodies_are_bounded(client: TestClient) -> None:
+    def chunks() -> Iterator[bytes]:  # no Content-Length: Transfer-Encoding chunked
+        yield b'{"goal": "apple", "pad": "'
+        for _ in range(40):
+            yield b"x" * 1000
+        yield b'"}'
+
+    headers = {**HEADERS, "content-type": "application/json"}
+    r = client.post("/reach", content=chunks(), headers=headers)
+    assert r.status_code == 413, r.text
+    assert "bytes" in r.json()["detail"]
+
+
 def test_reach_on_an_absent_arm_fails_clearly(client: TestClient) -> None:
     r = client.post("/reach", json={"goal": "the red apple", "arm_id": "nobody"}, headers=HEADERS)
     assert r.status_code == 202
@@ -136,11 +157,64 @@ def test_workers_and_metrics(client: TestClient) -> None:
 
 
 def test_stop_on_an_idle_arm(client: TestClient) -> None:
-    r = client.post("/arms/arm9/stop", headers=HEADERS)
+    r = client.post("/arms/stub/stop", headers=HEADERS)  # live (its token), serving nothing
     assert r.status_code == 200
     assert r.json() == {
-        "arm_id": "arm9",
+        "arm_id": "stub",
         "job_id": None,
         "control_workers_stopped": 0,
         "arm_stopped": False,
     }
+
+
+def test_stop_on_an_unknown_arm_is_404(client: TestClient) -> None:
+    r = client.post("/arms/ghost/stop", headers=HEADERS)
+    assert r.status_code == 404
+    assert "ghost" in r.json()["detail"]
+
+
+def test_a_full_queue_is_429_with_retry_after(
+    tmp_path: Path, hub: tuple[zenoh.Session, ZenohSettings], stubs: dict
+) -> None:
+    settings = GatewaySettings(
+        api_key=KEY, db_path=tmp_path / "q.db", zenoh=hub[1], max_queued_per_arm=1
+    )
+    with TestClient(create_app(settings)) as c:
+        wait_workers(c)
+        lock = c.app.state.gateway.manager._arm_locks["nobody"]  # type: ignore[attr-defined]
+        c.portal.call(lock.acquire)  # type: ignore[union-attr]  # the arm is busy
+        try:
+            body = {"goal": "apple", "arm_id": "nobody"}
+            assert c.post("/reach", json=body, headers=HEADERS).status_code == 202  # waits
+            r = c.post("/reach", json=body, headers=HEADERS)
+            assert r.status_code == 429
+            assert int(r.headers["retry-after"]) > 0
+            assert "nobody" in r.json()["detail"]
+        finally:
+            c.portal.call(lock.release)  # type: ignore[union-attr]
+
+
+def test_readyz_and_reach_name_a_missing_worker_kind(client: TestClient, stubs: dict) -> None:
+    assert client.get("/readyz").status_code == 200
+    stubs.pop("planning").undeclare()
+    t0 = time.time()
+    while client.get("/readyz").status_code == 200 and time.time() - t0 < 10:
+        time.sleep(0.05)
+    r = client.get("/readyz")
+    assert r.status_code == 503
+    assert r.json()["missing"] == ["planning"] and not r.json()["checks"]["workers.planning"]
+    r = client.post("/reach", json={"goal": "apple"}, headers=HEADERS)
+    assert r.status_code == 503 and "planning" in r.json()["detail"]
+    assert int(r.headers["retry-after"]) > 0
+    assert client.get("/reach", headers=HEADERS).json()["total"] == 0  # no job, no motion
+
+
+@pytest.mark.parametrize("path", ["/docs", "/redoc", "/openapi.json", "/docs/oauth2-redirect"])
+def test_the_api_document_is_not_open(client: TestClient, path: str) -> None:
+    assert client.get(path).status_code in (401, 404)
+
+
+def test_the_api_document_with_the_key(client: TestClient) -> None:
+    r = client.get("/openapi.json", headers=HEADERS)
+    assert r.status_code == 200
+    assert r.json() == client.app.openapi()  # type: ignore[attr-defined]

@@ -172,6 +172,30 @@ def test_arm_stop_halts_mid_motion(stack: Stack, http: httpx.Client) -> None:
     assert rest[-1]["data"]["reason"] == "arm stopped by operator"
 
 
+def test_cancel_then_resubmit_gets_the_arm(stack: Stack, http: httpx.Client) -> None:
+    """The gateway frees an arm for the next reach only once the arm node has confirmed that
+    its motion ended. A reach cancelled while its arm resets into another scene (seconds, not
+    stoppable) or while it explores, and the next reach on the same arm submitted at once: that
+    one gets the arm and moves it, never failing "the arm is busy"."""
+    job = submit(http, scene="clutter")
+    time.sleep(0.3)  # the arm is resetting into clutter (about 2 s)
+    r = http.delete(f"/reach/{job}")
+    assert r.status_code == 200 and r.json()["state"] == "CANCELLED"
+    r = http.post("/reach", json={"goal": "the red apple"})  # no reset: it moves at once
+    assert r.status_code == 202, r.text
+    job = r.json()["id"]
+    events = read_events(stack, job, until=lambda e: e["type"] in ("view", "final"))
+    assert events[-1]["type"] == "view", events[-1]["data"]
+    for delay in (0.0, 0.1, 0.2):  # cancelled while exploring, at a different moment each time
+        time.sleep(delay)
+        r = http.delete(f"/reach/{job}")
+        assert r.status_code == 200 and r.json()["state"] == "CANCELLED"
+        job = submit(http)  # at once, on the same arm (resetting it into `open`)
+        events = read_events(stack, job, until=lambda e: e["type"] in ("view", "final"))
+        assert events[-1]["type"] == "view", events[-1]["data"]
+    http.delete(f"/reach/{job}")
+
+
 def test_killing_the_control_worker_fails_over(stack: Stack, http: httpx.Client) -> None:
     job = submit(http)
     seen = read_events(stack, job, until=lambda e: e["type"] == "execution")

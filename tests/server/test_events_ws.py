@@ -1,13 +1,16 @@
-"""WS /reach/{id}/events: the key (close 1008 without it), replay after=N exactly, then live
-events after the replay, nothing lost and nothing twice, closing after `final`."""
+"""WS /reach/{id}/events: the key (close 1008 without it), `after` validated before the
+handshake (400 naming it), replay after=N exactly, then live events after the replay, nothing
+lost and nothing twice, closing (1000) after `final` or at once when the job has ended and
+nothing is left to send."""
 
 from __future__ import annotations
 
 import pytest
 from fastapi.testclient import TestClient
+from starlette.testclient import WebSocketDenialResponse
 from starlette.websockets import WebSocketDisconnect
 
-from server.schemas import ReachRequest
+from server.schemas import JobState, ReachRequest
 from tests.server.conftest import HEADERS
 
 JOB = "e" * 32
@@ -35,15 +38,34 @@ def test_no_key_closes_with_policy_violation(client: TestClient, job: str) -> No
         assert err.value.code == 1008
 
 
-def test_unknown_job_and_bad_after(client: TestClient, job: str) -> None:
+def test_unknown_job(client: TestClient, job: str) -> None:
     with client.websocket_connect(f"/reach/{'f' * 32}/events", headers=HEADERS) as ws:
         with pytest.raises(WebSocketDisconnect) as err:
             ws.receive_json()
         assert err.value.code == 4404
-    with client.websocket_connect(f"/reach/{job}/events?after=-3", headers=HEADERS) as ws:
+
+
+@pytest.mark.parametrize("after", ["-3", "abc", "1.5", "99999999999999999999999", str(2**63)])
+def test_bad_after_is_400_before_the_handshake(client: TestClient, job: str, after: str) -> None:
+    with (
+        pytest.raises(WebSocketDenialResponse) as err,
+        client.websocket_connect(f"/reach/{job}/events?after={after}", headers=HEADERS),
+    ):
+        pass
+    assert err.value.status_code == 400
+    assert "after" in err.value.json()["detail"]
+
+
+@pytest.mark.timeout(30)
+@pytest.mark.parametrize("after", [11, 12, 2**63 - 1])
+def test_an_ended_job_closes_when_nothing_is_left(client: TestClient, job: str, after: int) -> None:
+    gw = client.app.state.gateway  # type: ignore[attr-defined]
+    gw.store.set_state(job, JobState.FAILED, "test")
+    client.portal.call(gw.bus.publish, job, "final", {"state": "FAILED"})  # type: ignore[union-attr]
+    with client.websocket_connect(f"/reach/{job}/events?after={after}", headers=HEADERS) as ws:
         with pytest.raises(WebSocketDisconnect) as err:
             ws.receive_json()
-        assert err.value.code == 4400
+        assert err.value.code == 1000
 
 
 @pytest.mark.parametrize("after", [0, 1, 4, 9, 10])

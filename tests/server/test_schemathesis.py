@@ -15,7 +15,7 @@ from schemathesis.specs.openapi.checks import negative_data_rejection
 
 from server.app import create_app
 from server.settings import GatewaySettings
-from tests.server.conftest import HEADERS, KEY, free_port
+from tests.server.conftest import HEADERS, KEY, free_port, stub_workers
 from workers.runtime.session import ZenohSettings, hub_settings, open_session
 
 
@@ -30,12 +30,13 @@ def _app():
 
 
 APP, HUB = _app()
-schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
+schema = schemathesis.openapi.from_asgi("/openapi.json", APP, headers=HEADERS)  # keyed too
 
 
 @pytest.fixture(scope="module", autouse=True)
 def running_app() -> Iterator[None]:
-    with TestClient(APP):  # runs the lifespan: store, zenoh session, job manager
+    # the lifespan (store, zenoh session, job manager), and a stand-in worker of each kind
+    with stub_workers(HUB), TestClient(APP):
         yield
     HUB.close()
 

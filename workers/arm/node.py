@@ -1,15 +1,17 @@
 """Serving an `ArmBackend` on zenoh: one verb per backend method (see docs/ZENOH.md).
 
 Verbs run on zenoh's callback threads, so `stop` is answered while an `actuate` is still
-settling; one motion at a time per arm (a second `actuate` or `reset` during a motion is
-refused with a clear error rather than queued). The arm's state (sensed tip pose and joint
-state) is published on hyreach/arm/<arm_id>/state after every reset, motion and stop, and
-repeated every `STATE_PERIOD` seconds as a heartbeat (without a new sensor reading)."""
+settling (or, asked to wait, once the motion has ended); one motion at a time per arm (a
+second `actuate` or `reset` during a motion is refused with a clear error rather than queued).
+The arm's state (sensed tip pose and joint state) is published on hyreach/arm/<arm_id>/state
+after every reset, motion and stop, and repeated every `STATE_PERIOD` seconds as a heartbeat
+(without a new sensor reading)."""
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -39,6 +41,7 @@ from workers.arm.messages import (
 from workers.runtime.node import WorkerNode
 
 log = logging.getLogger(__name__)
+MAX_STOP_WAIT_S = 30.0  # the longest a `stop` may be asked to wait for the motion to end
 
 
 class ArmService:
@@ -139,8 +142,24 @@ class ArmService:
         return pack_view(self.backend.capture())
 
     def stop(self, data: bytes) -> bytes:
-        self.backend.stop()
-        return pack("stopped", {})
+        """Halt the motion in progress. With `wait_s` > 0 in the request, answer only once no
+        motion is in progress (halting any begun meanwhile) or `wait_s` has passed; the reply's
+        `idle` says which (a caller hands the arm on only after `idle`)."""
+        self.backend.stop()  # first: a stop is never refused
+        try:
+            body = expect(data, "stop")[0] if data else {}
+            wait = min(max(float(body.get("wait_s", 0.0)), 0.0), MAX_STOP_WAIT_S)
+        except (WireError, TypeError, ValueError):
+            wait = 0.0
+        if wait == 0.0:
+            return pack("stopped", {})
+        deadline = time.monotonic() + wait
+        while not self._motion.acquire(timeout=0.05):
+            if time.monotonic() >= deadline:
+                return pack("stopped", {"idle": False})
+            self.backend.stop()  # a motion begun after the first stop
+        self._motion.release()
+        return pack("stopped", {"idle": True})
 
     def truth(self, data: bytes) -> bytes:
         """Evaluation only: the scoring facts about a goal object (simulator truth)."""

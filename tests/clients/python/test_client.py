@@ -1,5 +1,6 @@
-"""The Python clients (sync and async) against a real uvicorn gateway on loopback (no
-workers: reaches end FAILED "arm not live", which is enough to exercise every call)."""
+"""The Python clients (sync and async) against a real uvicorn gateway on loopback (stand-in
+worker tokens, no arm `ghost`: reaches end FAILED "arm not live", which is enough to exercise
+every call); the event stream of an ended job, and outlasting a gateway outage."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import socket
 import threading
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -16,6 +18,7 @@ import uvicorn
 from clients.python import AsyncHyReachClient, GatewayError, HyReachClient
 from server.app import create_app
 from server.settings import GatewaySettings
+from tests.server.conftest import stub_workers
 from workers.runtime.session import ZenohSettings, hub_settings, open_session
 
 KEY = "client-test-key-42"
@@ -27,13 +30,9 @@ def _port() -> int:
         return int(s.getsockname()[1])
 
 
-@pytest.fixture(scope="module")
-def url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
-    endpoint = f"tcp/127.0.0.1:{_port()}"
-    hub = open_session(hub_settings(endpoint))
-    db: Path = tmp_path_factory.mktemp("client") / "jobs.db"
-    settings = GatewaySettings(api_key=KEY, db_path=db, zenoh=ZenohSettings(connect=(endpoint,)))
-    port = _port()
+@contextmanager
+def serving(settings: GatewaySettings, port: int) -> Iterator[str]:
+    """A uvicorn gateway on 127.0.0.1:`port` in a thread; its URL."""
     server = uvicorn.Server(
         uvicorn.Config(create_app(settings), host="127.0.0.1", port=port, log_level="warning")
     )
@@ -42,10 +41,33 @@ def url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     t0 = time.time()
     while not server.started and time.time() - t0 < 20:
         time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}"
-    server.should_exit = True
-    thread.join(10)
-    hub.close()
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(10)
+
+
+@pytest.fixture(scope="module")
+def hub() -> Iterator[ZenohSettings]:
+    """A zenoh hub with a stand-in token for each worker kind a reach needs (no arm `ghost`)."""
+    endpoint = f"tcp/127.0.0.1:{_port()}"
+    session = open_session(hub_settings(endpoint))
+    with stub_workers(session):
+        yield ZenohSettings(connect=(endpoint,))
+    session.close()
+
+
+@pytest.fixture(scope="module")
+def url(tmp_path_factory: pytest.TempPathFactory, hub: ZenohSettings) -> Iterator[str]:
+    db: Path = tmp_path_factory.mktemp("client") / "jobs.db"
+    settings = GatewaySettings(api_key=KEY, db_path=db, zenoh=hub)
+    with serving(settings, _port()) as u:
+        with HyReachClient(u, KEY) as c:  # until the gateway sees the stand-in workers
+            t0 = time.time()
+            while not all(c.workers().values()) and time.time() - t0 < 10:
+                time.sleep(0.05)
+        yield u
 
 
 def test_sync_client(url: str) -> None:
@@ -60,7 +82,10 @@ def test_sync_client(url: str) -> None:
         assert c.job(job.id).reason.startswith("arm 'ghost' is not live")
         assert any(j.id == job.id for j in c.jobs().items)
         assert set(c.workers()) >= {"arm", "control", "planning", "perception"}
-        assert c.stop_arm("ghost").job_id is None
+        assert c.stop_arm("stub").job_id is None
+        with pytest.raises(GatewayError) as err:
+            c.stop_arm("ghost")
+        assert err.value.status == 404 and "ghost" in str(err.value.detail)
         assert c.artifacts(job.id) == []
         with pytest.raises(GatewayError) as err:
             c.job("0" * 32)
@@ -123,3 +148,54 @@ def test_cli_reach_follow_json(
     assert rc == 1 and out["state"] == "FAILED" and "not live" in out["reason"]
     saved = Path(out["saved"])
     assert (saved / "events.jsonl").exists() and (saved / "result.json").exists()
+
+
+@pytest.mark.timeout(60)
+def test_events_of_an_ended_job_after_its_last_event_return(url: str) -> None:
+    with HyReachClient(url, KEY) as c:
+        job = c.reach("apple", arm_id="ghost")
+        last = c.wait(job.id, timeout=10).last_seq
+        assert list(c.events(job.id, after=last)) == []
+        assert list(c.events(job.id, after=last + 5)) == []
+        with pytest.raises(GatewayError) as err:
+            list(c.events(job.id, after=-1))
+        assert err.value.status == 400 and "after" in str(err.value.detail)
+
+    async def go() -> None:
+        async with AsyncHyReachClient(url, KEY) as c:
+            assert [ev async for ev in c.events(job.id, after=last)] == []
+
+    asyncio.run(go())
+
+
+@pytest.mark.timeout(120)
+def test_events_outlast_a_gateway_outage(tmp_path: Path, hub: ZenohSettings) -> None:
+    settings = GatewaySettings(api_key=KEY, db_path=tmp_path / "jobs.db", zenoh=hub)
+    port = _port()
+    with serving(settings, port) as url, HyReachClient(url, KEY) as c:
+        job = c.reach("apple", arm_id="ghost")
+        n = c.wait(job.id, timeout=10).last_seq
+    # the gateway is down, and comes back 10 s later: the default deadline outlasts that
+    done = threading.Event()
+
+    def restart() -> None:
+        time.sleep(10)
+        with serving(settings, port):
+            done.wait(60)
+
+    thread = threading.Thread(target=restart, daemon=True)
+    thread.start()
+    t0 = time.time()
+    try:
+        with HyReachClient(url, KEY) as c:
+            events = list(c.events(job.id))
+    finally:
+        done.set()
+        thread.join(20)
+    assert time.time() - t0 > 9
+    assert [e.seq for e in events] == list(range(1, n + 1)) and events[-1].type == "final"
+    # down again: a short deadline gives up, about then
+    t0 = time.time()
+    with HyReachClient(url, KEY) as c, pytest.raises(GatewayError):
+        list(c.events(job.id, deadline=2.0))
+    assert 1.5 < time.time() - t0 < 6
