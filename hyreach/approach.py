@@ -16,6 +16,30 @@ CARVE_MARGIN = 0.02  # m: a goal object's surroundings, beyond its estimated rad
 # reconstructed surface can lie outside the estimated sphere and would otherwise block the tip.
 
 
+SURFACE_TUBE = 0.007  # m: surface points this close to an approach ray are where it meets it
+
+
+def surface_distances(
+    target: Array, radius: float, dirs: Array, surface: Array, tube: float = SURFACE_TUBE
+) -> Array:
+    """Per outward direction (N, 3): how far (m) from `target` (3,) m its ray meets the object,
+    from the `surface` points (M, 3) m (world) within `tube` m of the ray: the mean projection
+    onto the ray of those in its front layer (within 2 `tube` of the outermost; on a face
+    crossed at 45 degrees that is all of them, centred on where the ray meets it), at most
+    `radius` (the enclosing sphere); `radius` where no point is that close (a side no view
+    saw). A box, a mug or a banana has its surface well inside the sphere that encloses it, so
+    a stand-off from that sphere leaves the tip centimetres short."""
+    rel = np.asarray(surface, float).reshape(-1, 3) - np.asarray(target, float)
+    along = rel @ dirs.T  # (M, N) m
+    lateral_sq = np.sum(rel * rel, axis=1)[:, None] - along**2
+    near = (lateral_sq <= tube * tube) & (along > 0)
+    outer = np.where(near, along, -np.inf).max(axis=0, initial=-np.inf)  # (N,)
+    front = near & (along >= outer[None] - 2 * tube)
+    count = front.sum(axis=0)
+    met = np.where(front, along, 0.0).sum(axis=0) / np.maximum(count, 1)
+    return np.where(count > 0, np.minimum(met, radius), radius)
+
+
 def sphere_directions(n: int) -> Array:
     """n roughly uniform unit vectors (n, 3) (a Fibonacci sphere)."""
     k = np.arange(n) + 0.5
@@ -84,9 +108,13 @@ def approach_candidates(
     margin: float = CARVE_MARGIN,
     min_clear: float = 0.06,
     tube: float = 0.02,
+    surface: Array | None = None,
 ) -> list[GoalCandidate]:
     """Up to `count` candidates for a goal object at `target` (3,) m of `radius` m, each the
-    tip placed `standoff` metres off the surface, approaching along the inward direction.
+    tip placed `standoff` metres off the surface, approaching along the inward direction: the
+    surface is the sphere of `radius`, or, given the object's reconstructed `surface` points
+    (M, 3) m, where the approach ray meets them (`surface_distances`; the sphere where it
+    meets none).
     First the directions whose ray, from the object's surface out to `clear_length` metres,
     crosses no occupied voxel, ranked by how directly they face `towards` (the arm's base, by
     default), those with room for a tube of radius `tube` m around the ray (the soft
@@ -110,12 +138,17 @@ def approach_candidates(
     by_score = np.argsort(-score)
     order = [i for i in by_score if roomy[i]] + [i for i in by_score if free[i] and not roomy[i]]
     order += [i for i in np.lexsort((-score, -np.round(clear, 2))) if partial[i]]
+    reach = (
+        np.full(len(dirs), radius)
+        if surface is None or not len(surface)
+        else surface_distances(target, radius, dirs, surface)
+    )
     out: list[GoalCandidate] = []
     for i in order:
         approach = -dirs[i]  # the tip moves against the outward direction
         if any(np.dot(approach, c.approach) > 0.9 for c in out):
             continue  # keep the candidates distinct
-        pos = target + dirs[i] * (radius + standoff)
+        pos = target + dirs[i] * (reach[i] + standoff)
         out.append(
             GoalCandidate(
                 position=tuple(pos),

@@ -10,8 +10,9 @@ worker's `sight` verb finds the goal in both views and locates it from each by t
 silhouette (`workers.perception.sighting`). From the located centre c (B's, else F's) and the
 perceived radius R:
 
-- gap: the sensed end tip to the goal's surface, |p_tip - c| - R, must be <= 1.5 cm (2 cm less
-  the estimate's error, `ESTIMATE_MARGIN_M`);
+- gap: the sensed end tip to the goal's surface, |p_tip - c| - R (a box, a cylinder or an
+  elongated goal: to the nearest of its reconstructed surface points), must be <= 1.5 cm (2 cm
+  less the estimate's error, `ESTIMATE_MARGIN_M`);
 - seen: the goal is detected in F itself (at least `MIN_SEEN_PX`), or the goal sphere reaches
   into F's field of view (`in_view`; within about 1 cm of the surface F cannot show it).
 
@@ -132,6 +133,7 @@ def assess(
     perceived: Array | None = None,
     round_goal: bool = True,
     cameras: list[Array] | None = None,
+    surface: Array | None = None,
 ) -> Verdict:
     """The verdict from the sensed end tip position `p_tip` (3,) m, the end view `final`, the
     perceived goal `radius` m and the sightings of [F, B] (B may be absent or None).
@@ -140,8 +142,11 @@ def assess(
     cube, a banana: the perceived radius is its enclosing sphere's, so the size says little
     of its range) is held to its bearing instead: the sighting's ray must pass within the
     goal's radius plus `BEARING_SLACK_M` of the `perceived` centre (3,) m, which is then the
-    centre the gap is measured to (perception's multi-view location, confirmed in view); the
-    ray starts at the sighting view's camera (`cameras`: the camera centres (3,) m of [F, B])."""
+    centre the gap is measured from (perception's multi-view location, confirmed in view); the
+    ray starts at the sighting view's camera (`cameras`: the camera centres (3,) m of [F, B]).
+    Its gap is then the tip's distance to the nearest of its reconstructed `surface` points
+    (M, 3) m, which say where a box's face or a banana's side is (the enclosing sphere does
+    not); without them, to that sphere."""
     s_f = sightings[0] if sightings else None
     s_b = sightings[1] if len(sightings) > 1 else None
     source, centre = "none", None
@@ -172,6 +177,11 @@ def assess(
             why = f"goal seen {100 * bearing:.1f} cm off the located goal's line in the tip view"
         return Verdict(False, why, evidence)
     gap = float(np.linalg.norm(np.asarray(p_tip, float) - centre)) - radius
+    gap_to = "sphere"
+    if not round_goal and surface is not None and len(surface):
+        pts = np.asarray(surface, float).reshape(-1, 3)
+        gap = float(np.min(np.linalg.norm(pts - np.asarray(p_tip, float), axis=1)))
+        gap_to = "surface points"
     cam_gap = float(np.linalg.norm(final.T_world_cam[:3, 3] - centre)) - radius
     ahead, angle = in_view(final, centre, radius)
     seen_f = s_f is not None and s_f.area_px >= MIN_SEEN_PX
@@ -180,6 +190,7 @@ def assess(
     evidence.update(
         centre_m=centre,
         surface_gap_m=gap,
+        gap_to=gap_to,
         camera_gap_m=cam_gap,
         off_axis_deg=angle,
         ahead=ahead,
@@ -339,6 +350,7 @@ async def _check(
         perceived=np.asarray(target.position, float),
         round_goal=query.spec.shape in ("round", "any"),  # not a box, cylinder or elongated
         cameras=[v.T_world_cam[:3, 3] for v in views],
+        surface=np.asarray(target.surface, float).reshape(-1, 3),
     )
     verdict.evidence["backoff_m"] = (
         None if back_tip is None else float(np.linalg.norm(back_tip - np.asarray(p_tip, float)))

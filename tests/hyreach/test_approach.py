@@ -90,3 +90,49 @@ def test_partly_clear_directions_fill_in_when_none_is_wholly_clear():
     assert (clear < 0.2).all() and (clear >= 0.06).all()
     assert np.all(np.diff(np.round(clear, 2)) <= 0)  # longest clear first
     assert approach_candidates(grid, c, APPLE.radius, count=4, min_clear=0.2) == []
+
+
+def box_surface(box: Box, n: int = 3000, seed: int = 0) -> np.ndarray:
+    """Points (n, 3) m on an axis-aligned box's faces."""
+    rng = np.random.default_rng(seed)
+    half = np.asarray(box.size) / 2
+    pts = rng.uniform(-half, half, (n, 3))
+    axis = rng.integers(0, 3, n)
+    pts[np.arange(n), axis] = np.where(rng.random(n) < 0.5, -1, 1) * half[axis]
+    return pts + np.asarray(box.position)
+
+
+CUBE = Box(name="cube", position=(0.7, 0.0, 0.025), size=(0.05, 0.05, 0.05))
+
+
+@settings(max_examples=25, deadline=None)
+@given(standoff=st.floats(0.0, 0.015), dx=st.floats(-0.005, 0.005), dy=st.floats(-0.005, 0.005))
+def test_a_box_is_approached_to_its_face_not_its_enclosing_sphere(standoff, dx, dy):
+    """With the reconstructed surface points, each candidate's tip lies outside the box and at
+    most `standoff` off it along its ray (plus the points' spacing; nearer an edge the box's
+    nearest point is nearer than the ray's), where the enclosing sphere (radius 4.3 cm) leaves
+    it up to 1.8 cm short; the approach direction is unchanged."""
+    from hyreach.primitive_sdf import signed_distance
+
+    grid = voxelise([TABLE, CUBE])
+    target = np.asarray(CUBE.position) + np.array([dx, dy, 0.0])
+    enclosing = float(np.linalg.norm(CUBE.size) / 2)
+    surface = box_surface(CUBE)
+    shaped = approach_candidates(grid, target, enclosing, standoff=standoff, surface=surface)
+    sphere = approach_candidates(grid, target, enclosing, standoff=standoff)
+    assert shaped and len(shaped) == len(sphere)
+    for a, b in zip(shaped, sphere, strict=True):
+        assert np.allclose(a.approach, b.approach)
+        gap = float(signed_distance(CUBE, np.asarray(a.position)[None])[0])
+        assert -0.002 < gap < standoff + 0.004
+        assert signed_distance(CUBE, np.asarray(b.position)[None])[0] >= gap - 1e-9
+
+
+def test_surface_distances_fall_back_to_the_sphere_where_no_point_is_near():
+    from hyreach.approach import surface_distances
+
+    up, side = np.array([[0.0, 0.0, 1.0]]), np.array([[1.0, 0.0, 0.0]])
+    top = np.array([[0.0, 0.0, 0.02], [0.003, 0.0, 0.019]])  # only the top face was seen
+    assert abs(surface_distances(np.zeros(3), 0.04, up, top)[0] - 0.0195) < 1e-12  # their mean
+    assert surface_distances(np.zeros(3), 0.04, side, top)[0] == 0.04
+    assert surface_distances(np.zeros(3), 0.04, up, np.zeros((0, 3)))[0] == 0.04

@@ -15,10 +15,25 @@ from workers.perception.cloud import PointCloud
 from workers.perception.detection.detector import ColourShapeDetector, Detection2D, Detector
 from workers.perception.detection.query import parse_query
 from workers.perception.localise import locate, ray_hint
-from workers.perception.messages import Detection, DetectionReply, Target
+from workers.perception.messages import MAX_SURFACE_POINTS, Detection, DetectionReply, Target
 
 NEAR_STANDOFF = 0.01  # m off the surface: well inside SR@2cm with the object in view
 TOUCH_STANDOFF = -0.004  # m: slightly into the estimated surface, so the soft tip touches
+
+
+def surface_sample(points: Array, n: int = MAX_SURFACE_POINTS) -> Array:
+    """Up to `n` of an object's points (M, 3) m, spread over it: one per cell of the finest
+    cubic grid (2 to 16 mm) with at most 2 `n` cells occupied, then every k-th of those
+    (deterministic; a few millimetres apart on a fruit-sized object)."""
+    pts = np.asarray(points, float).reshape(-1, 3)
+    if len(pts) <= n:
+        return pts
+    for cell in (0.002, 0.003, 0.004, 0.006, 0.008, 0.012, 0.016):
+        _, first = np.unique(np.floor(pts / cell).astype(np.int64), axis=0, return_index=True)
+        if len(first) <= 2 * n:
+            break
+    kept = pts[np.sort(first)]
+    return kept[:: max(1, int(np.ceil(len(kept) / n)))][:n]
 
 
 def find_goal(
@@ -63,11 +78,26 @@ def find_goal(
         return reply, per_view
     best = found[0]
     toward = np.asarray(towards if towards is not None else (0.0, 0.0, 0.3), dtype=float)
+    surface = surface_sample(best.points)
+    # a round goal's sphere fit is its surface; any other shape is met where its points are
+    shaped = None if q.spec.shape == "round" else surface
     near = approach_candidates(
-        grid, best.position, best.radius, toward, candidates, standoff=NEAR_STANDOFF
+        grid,
+        best.position,
+        best.radius,
+        toward,
+        candidates,
+        standoff=NEAR_STANDOFF,
+        surface=shaped,
     )
     touch = approach_candidates(
-        grid, best.position, best.radius, toward, candidates, standoff=TOUCH_STANDOFF
+        grid,
+        best.position,
+        best.radius,
+        toward,
+        candidates,
+        standoff=TOUCH_STANDOFF,
+        surface=shaped,
     )
     timings["candidates_s"] = time.perf_counter() - t2
     target = Target(
@@ -78,6 +108,7 @@ def find_goal(
         n_views=len({v for v, _ in best.support}),
         n_points=len(best.points),
         confirmed=best.confirmed,
+        surface=tuple((float(x), float(y), float(z)) for x, y, z in surface),
     )
     reply = DetectionReply(
         found=True,

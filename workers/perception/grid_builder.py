@@ -2,9 +2,17 @@
 
 Voxels holding reconstructed points are OCCUPIED; voxels that camera rays passed through on their
 way to a reconstructed surface are FREE; everything else stays UNKNOWN (the planner decides how
-unknown counts). A pixel with nothing reconstructed behind it carves nothing: a texture-less
-surface gives no stereo match, and that is no evidence of free space. Space the arm's own body
-occupied at the configurations it visited is FREE too (the robot was there).
+unknown counts). Space the arm's own body occupied at the configurations it visited is FREE too
+(the robot was there).
+
+A pixel with nothing reconstructed behind it is no evidence of free space by itself: a
+texture-less surface gives no stereo match inside, only at its outline. So a hole in a view's
+depth (a connected region of pixels with no point) carves only as deep as the nearest surface
+around it (`fill_holes`): whatever fills the hole is bounded by matched edges, and the nearest
+of them is the deepest the hole may be carved without passing through it. Without the fill, a
+further view added unknown space: what its frustum covered without a match had been outside
+every view (free under `unseen_free`) and became unknown; on the development split this kept
+clutter goals unplannable after every look-again round.
 """
 
 from __future__ import annotations
@@ -12,6 +20,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
@@ -48,6 +57,7 @@ class GridSettings:
     unseen_free: bool = True
     max_depth: float = 1.2
     ahead_margin_deg: float = 10.0
+    fill_holes: bool = True
 
 
 def zbuffer(view: CameraView, cloud: PointCloud, cell: int) -> Array:
@@ -62,6 +72,28 @@ def zbuffer(view: CameraView, cloud: PointCloud, cell: int) -> Array:
     np.minimum.at(buf, flat, z[ok])
     buf[~np.isfinite(buf)] = np.nan
     return buf.reshape(h, w)
+
+
+def fill_holes(depth: Array) -> Array:
+    """The z-buffer `depth` (h, w) m with each hole (a 4-connected region of NaN cells) set to
+    the smallest depth of the cells bordering it (8-neighbours); holes with no finite border
+    (an empty view) stay NaN."""
+    hole = ~np.isfinite(depth)
+    if not hole.any() or hole.all():
+        return depth
+    n, labels = cv2.connectedComponents(hole.astype(np.uint8), connectivity=4)
+    fill = np.full(n, np.inf)
+    h, w = depth.shape
+    padded_lab = np.pad(labels, 1)
+    for dy, dx in itertools.product((-1, 0, 1), repeat=2):
+        if dy == 0 and dx == 0:
+            continue
+        lab = padded_lab[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w]
+        border = ~hole & (lab > 0)  # a finite cell next to a hole cell
+        np.minimum.at(fill, lab[border], depth[border])
+    fill[0] = np.nan  # label 0: the finite cells themselves
+    fill[~np.isfinite(fill)] = np.nan
+    return np.where(hole, fill[labels], depth)
 
 
 @njit(cache=True)
@@ -254,7 +286,10 @@ def build_grid(
         counts = np.bincount(flat, minlength=int(np.prod(shape)))
         grid.states.reshape(-1)[counts >= s.min_points] = OCCUPIED
     for view in views:
-        carve_free(grid, view, zbuffer(view, cloud, s.cell), s.cell, s.surface_margin)
+        depth = zbuffer(view, cloud, s.cell)
+        if s.fill_holes:
+            depth = fill_holes(depth)
+        carve_free(grid, view, depth, s.cell, s.surface_margin)
     if visited is not None and arm is not None and len(visited):
         mark_body(grid, swept(np.asarray(visited, float), s.body_steps), arm, s.body_margin)
     if s.unseen_free:

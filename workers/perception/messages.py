@@ -27,6 +27,7 @@ DETECT_REQUEST, DETECTION = "detect_request", "detection"
 MAX_VIEWS = 48
 MAX_QUERY_CHARS = 200
 Vec3 = tuple[float, float, float]
+MAX_SURFACE_POINTS = 512  # a target's surface sample (`Target.surface`)
 Actuation = tuple[float, float, float, float, float, float, float, float, float]
 
 
@@ -279,9 +280,10 @@ class Detection(BaseModel):
 
 
 class Target(BaseModel):
-    """The goal object in 3-D: centre `position` (m, world), `radius` (m), `confidence` [0, 1],
-    from `n_views` views and `n_points` cloud points; `confirmed` when more views would not
-    move it much (see `workers.perception.localise.Located`)."""
+    """The goal object in 3-D: centre `position` (m, world), `radius` (m, of the sphere that
+    encloses it), `confidence` [0, 1], from `n_views` views and `n_points` cloud points, a
+    sample of which is its `surface`; `confirmed` when more views would not move it much (see
+    `workers.perception.localise.Located`)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -292,6 +294,13 @@ class Target(BaseModel):
     n_views: int
     n_points: int
     confirmed: bool = False
+    surface: tuple[Vec3, ...] = Field(
+        (),
+        max_length=MAX_SURFACE_POINTS,
+        description="up to MAX_SURFACE_POINTS of the object's reconstructed surface points "
+        "(m, world): where the tip meets a box, a mug or a banana, which its enclosing sphere "
+        "does not say",
+    )
 
 
 class DetectRequest(BaseModel):

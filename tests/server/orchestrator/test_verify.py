@@ -152,3 +152,27 @@ def test_a_non_round_goal_is_held_to_its_bearing_not_its_size():
     # a round goal keeps its size-based range: 9 cm away is refused
     v = assess(TIP, end_view(CAM_AT), R, [None, sighting(1, far_on_the_line)], perceived=perceived)
     assert not v.reached
+
+
+def test_a_non_round_goal_is_ranged_to_its_surface_points():
+    """A banana lying across the view: its enclosing sphere (radius 7 cm) puts the tip inside
+    it, but the nearest of its reconstructed points is 2.5 cm away: refused, with that gap;
+    points 1 cm away: DONE."""
+    perceived = TIP + np.array([0.03, 0.0, 0.0])  # within the enclosing sphere of the tip
+    back = CAM_AT - np.array([0.05, 0.0, 0.0])
+    side = np.stack([np.full(21, 0.025), np.linspace(-0.06, 0.06, 21), np.zeros(21)], 1)
+    for off, reached in ((0.025, False), (0.01, True)):
+        pts = TIP + side * np.array([off / 0.025, 1.0, 1.0])
+        v = assess(
+            TIP,
+            end_view(CAM_AT),
+            0.07,
+            [None, sighting(1, perceived)],
+            perceived=perceived,
+            round_goal=False,
+            cameras=[CAM_AT, back],
+            surface=pts,
+        )
+        assert v.reached is reached
+        assert abs(v.evidence["surface_gap_m"] - off) < 1e-9
+        assert v.evidence["gap_to"] == "surface points"

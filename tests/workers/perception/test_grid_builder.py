@@ -9,7 +9,7 @@ from hyreach import DEFAULT_ARM
 from hyreach.backbone import backbone_points
 from hyreach.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from workers.perception.cloud import PointCloud
-from workers.perception.grid_builder import GridSettings, build_grid
+from workers.perception.grid_builder import GridSettings, build_grid, fill_holes
 
 from .synthetic import PLANE_POINT, camera_grid, plane_axes, render_plane, texture
 
@@ -106,3 +106,63 @@ def test_lookups_agree_with_brute_force(seed, voxel, origin):
     blocked = grid.blocked(pts, "occupied")
     assert (blocked == (fast != FREE)).all()
     assert (grid.blocked(pts, "free") == (fast == OCCUPIED)).all()
+
+
+def _brute_fill(depth: np.ndarray) -> np.ndarray:
+    """Reference for `fill_holes`: flood each NaN region and take the least finite 8-neighbour."""
+    out = depth.copy()
+    h, w = depth.shape
+    seen = np.zeros_like(depth, bool)
+    for i in range(h):
+        for j in range(w):
+            if np.isfinite(depth[i, j]) or seen[i, j]:
+                continue
+            stack, region, border = [(i, j)], [], []
+            seen[i, j] = True
+            while stack:
+                a, b = stack.pop()
+                region.append((a, b))
+                for da in (-1, 0, 1):
+                    for db in (-1, 0, 1):
+                        y, x = a + da, b + db
+                        if not (0 <= y < h and 0 <= x < w):
+                            continue
+                        if np.isfinite(depth[y, x]):
+                            border.append(depth[y, x])
+                        elif abs(da) + abs(db) == 1 and not seen[y, x]:
+                            seen[y, x] = True
+                            stack.append((y, x))
+            for a, b in region:
+                out[a, b] = min(border) if border else np.nan
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10_000), st.floats(0.1, 0.9))
+def test_depth_holes_are_filled_with_the_nearest_surface_around_them(seed, holes):
+    rng = np.random.default_rng(seed)
+    depth = rng.uniform(0.2, 1.0, (9, 11))
+    depth[rng.random(depth.shape) < holes] = np.nan
+    filled = fill_holes(depth)
+    np.testing.assert_array_equal(filled, _brute_fill(depth))
+    finite = np.isfinite(depth)
+    np.testing.assert_array_equal(filled[finite], depth[finite])  # matched cells unchanged
+
+
+def test_a_textureless_patch_is_carved_up_to_its_outline_not_through_it():
+    """Points missing inside a disk of the plane (no stereo match there): with the fill, the
+    space in front of the patch is free as in front of the rest of the plane; behind the plane
+    stays unknown either way; without the fill the space in front of the patch stays unknown."""
+    tex = texture()
+    views = [render_plane(T, tex) for T in camera_grid()]
+    cloud = plane_cloud(40000)
+    _, _, n = plane_axes()
+    keep = np.linalg.norm(cloud.points - PLANE_POINT, axis=1) > 0.06
+    patchy = PointCloud(cloud.points[keep], cloud.colors[keep], cloud.confidence[keep])
+    cam = views[5].T_world_cam[:3, 3]
+    front = PLANE_POINT + 0.04 * (cam - PLANE_POINT) / np.linalg.norm(cam - PLANE_POINT)
+    behind = PLANE_POINT - 0.08 * n
+    filled = build_grid(patchy, views, GridSettings(unseen_free=False))
+    bare = build_grid(patchy, views, GridSettings(unseen_free=False, fill_holes=False))
+    assert filled.lookup(np.stack([front, behind])).tolist() == [FREE, UNKNOWN]
+    assert bare.lookup(front[None])[0] == UNKNOWN
