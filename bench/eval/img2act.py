@@ -22,6 +22,14 @@ from hyreach.scoring import sr_2cm, sr_touch
 MAX_STEPS = 12  # closed-loop image steps, as workers.control.img2act.run
 
 
+def default_models() -> str:
+    """The committed per-scene checkpoints' pattern, wherever the package is (a checkout or
+    site-packages)."""
+    from workers.control.img2act.policy import CHECKPOINT_DIR
+
+    return str(CHECKPOINT_DIR / "{scene}.pt")
+
+
 def model_path(pattern: str, scene: str) -> Path:
     return Path(pattern.format(scene=scene))
 

@@ -13,11 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from bench.eval.records import TrialLog, TrialRecord
-from bench.eval.trials import METHODS, TrialSpec, trial_plan
+from bench.eval.trials import TrialSpec, trial_plan
+from clients.cli.eval_commands import PLAN_ITERATIONS  # the CLI defines `hyreach eval`
 from hyreach.errors import HyReachError
 from server.schemas import ReachOptions
-
-PLAN_ITERATIONS = 4000  # per planning attempt in evaluation runs (times the attempt number)
 
 
 def _csv(text: str) -> list[str]:
@@ -111,6 +110,7 @@ def run_eval(args: argparse.Namespace) -> list[TrialRecord]:
     (out / "run.json").write_text(
         json.dumps({"argv": sys.argv, **vars(args)}, indent=2, default=str)
     )
+    models = getattr(args, "img2act_models", None) or i2a.default_models()
     via_service = [s for s in todo if s.method != "img2act"]
     in_process = [s for s in todo if s.method == "img2act"]
     ok = [0]
@@ -131,7 +131,7 @@ def run_eval(args: argparse.Namespace) -> list[TrialRecord]:
             bar.console.log(f"[red]{spec.key}: not run ({type(exc).__name__}: {exc})")
 
         for spec in in_process:
-            on_record(i2a.run_img2act_trial(spec, out, args.img2act_models))
+            on_record(i2a.run_img2act_trial(spec, out, models))
         if via_service:
             workers = max(1, min(args.workers, len(via_service)))
             stack = None
@@ -167,50 +167,3 @@ def cmd_eval(args: argparse.Namespace) -> int:
         paths = write_report(records, Path(args.out), Path(args.control_ablation))
         print(json.dumps({"trials": len(records), **{k: str(v) for k, v in paths.items()}}))
     return 0
-
-
-def add_parsers(sub: Any) -> None:
-    e = sub.add_parser(
-        "eval", help="the evaluation: Tables I-V through the service, scored by truth"
-    )
-    e.add_argument("--scenes", default="open,obstacle,clutter,holes", help="comma-separated")
-    e.add_argument("--methods", default="ours", help=f"comma-separated of {','.join(METHODS)}")
-    e.add_argument("--trials", type=int, default=11, help="trials per scene and method")
-    e.add_argument("--seed", type=int, default=0, help="run seed (scene seeds, goal phrases)")
-    e.add_argument(
-        "--scene-seeds",
-        default="",
-        help="scene seeds, e.g. 1000-1007 (development): trial t uses the t-th; overrides --trials",
-    )
-    e.add_argument("--out", default="out/eval/run", help="trials.jsonl, tables, plots, pictures")
-    e.add_argument("--workers", type=int, default=1, help="simulated arms run in parallel")
-    e.add_argument("--taus", default="", help="Table IV: also run ours at these taus (e.g. 0,5,12)")
-    e.add_argument("--option", action="append", help="a ReachOptions field, KEY=VALUE (repeat)")
-    e.add_argument("--url", default=None, help="use this gateway instead of an embedded stack")
-    e.add_argument("--api-key", default=None)
-    e.add_argument("--ready-timeout", type=float, default=240.0, help="embedded stack start, s")
-    e.add_argument(
-        "--img2act-models",
-        default="workers/control/img2act/checkpoints/{scene}.pt",
-        help="per-scene Img2Act checkpoints ({scene} is replaced)",
-    )
-    e.add_argument(
-        "--control-ablation",
-        default="out/control/ablation/table_v.json",
-        help="Table V's source: the control ablation's JSON",
-    )
-    e.add_argument(
-        "--retry-not-run",
-        action="store_true",
-        help="run again the trials recorded 'not run' (e.g. an Img2Act model appeared since)",
-    )
-    e.add_argument(
-        "--plan-iterations",
-        type=int,
-        default=PLAN_ITERATIONS,
-        help="RRT* iterations per planning attempt (ReachOptions.plan_iterations) instead of a "
-        "time budget, so results do not depend on the machine's load; 0: the service's time "
-        "budget",
-    )
-    e.add_argument("--no-report", action="store_true", help="run trials only")
-    e.set_defaults(func=cmd_eval)

@@ -7,6 +7,7 @@ import sys
 
 from clients.cli import (
     control_commands,
+    eval_commands,
     img2act_commands,
     perceive_commands,
     plan_commands,
@@ -28,9 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan_commands.add_parsers(sub)
     perceive_commands.add_parsers(sub)
     worker_commands.add_parsers(sub)
-    from bench.eval import run as eval_run
-
-    eval_run.add_parsers(sub)
+    eval_commands.add_parsers(sub)  # imports bench.eval only when `hyreach eval` runs
     reach_commands.add_parsers(sub)
     serve_commands.add_parsers(sub)
     return parser

@@ -15,7 +15,11 @@ from hyreach.errors import HyReachError
 STATE_FILE = Path.home() / ".cache" / "hyreach" / "serve.json"
 DEFAULT_URL = "http://127.0.0.1:8000"
 STAGES = ("EXPLORING", "RECONSTRUCTING", "DETECTING", "PLANNING", "EXECUTING")
-OPENAPI = Path(__file__).resolve().parents[2] / "openapi" / "openapi.json"
+_CHECKOUT = Path(__file__).resolve().parents[2]
+# the committed document in a checkout; from an installed wheel (the folder above `clients` is
+# site-packages), openapi/openapi.json under the current directory
+_DOC_ROOT = _CHECKOUT if (_CHECKOUT / "pyproject.toml").is_file() else Path()
+OPENAPI = _DOC_ROOT / "openapi" / "openapi.json"
 
 
 def connection(url: str | None, api_key: str | None) -> tuple[str, str]:

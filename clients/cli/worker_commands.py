@@ -7,6 +7,7 @@ import json
 import signal
 import socket
 import threading
+import time
 from typing import Any
 
 
@@ -102,18 +103,26 @@ def cmd_hub(args: argparse.Namespace) -> int:
 
 def cmd_live(args: argparse.Namespace) -> int:
     """Exit 0 when worker ID of KIND (any worker of KIND without an id) has its liveliness
-    token up: a container health check."""
+    token up within `--timeout` s: a container health check. It asks until then: a session
+    just opened often sees no token on its first query (the subscription's history arrives a
+    few tens of ms later)."""
     from workers.runtime.client import WorkerClient
     from workers.runtime.session import open_session
 
     session = open_session(_settings(args))
     try:
         client = WorkerClient(session, args.kind)
-        live = client.live(timeout=args.timeout)
+        deadline = time.monotonic() + args.timeout
+        while True:
+            left = deadline - time.monotonic()
+            live = client.live(timeout=min(1.0, max(0.1, left)))
+            ok = args.id in live if args.id else bool(live)
+            if ok or left <= 0:
+                break
+            time.sleep(0.1)
         client.close()
     finally:
         session.close()
-    ok = args.id in live if args.id else bool(live)
     print(json.dumps({"kind": args.kind, "live": live, "ok": ok}))
     return 0 if ok else 1
 

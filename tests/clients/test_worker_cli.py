@@ -98,3 +98,45 @@ def test_arm_worker_process_serves_a_backend(tmp_path):
             proc.kill()
         session.close()
         hub.close()
+
+
+def test_live_sees_a_worker_from_a_fresh_client_session():
+    """`hyreach live` (the compose health check: a client of the router) finds the worker's
+    token although a session just opened often sees none on its first query; a worker that
+    is not there is reported within --timeout, exit 1."""
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    hub = open_session(hub_settings(endpoint))
+    exe = sys.prefix + "/bin/hyreach"
+    proc = subprocess.Popen(
+        [exe, "worker", "planning", "--id", "live1", "--connect", endpoint],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    client = ["--mode", "client", "--connect", endpoint]
+    try:
+        assert json.loads(proc.stdout.readline())["id"] == "live1"
+        for _ in range(3):
+            r = subprocess.run(
+                [exe, "live", "planning", "live1", *client],
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
+            assert r.returncode == 0, r.stdout + r.stderr
+            assert json.loads(r.stdout) == {"kind": "planning", "live": ["live1"], "ok": True}
+        t0 = time.time()
+        r = subprocess.run(
+            [exe, "live", "planning", "nobody", "--timeout", "1", *client],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert r.returncode == 1 and json.loads(r.stdout)["live"] == ["live1"]
+        assert time.time() - t0 < 30
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        hub.close()
