@@ -133,7 +133,9 @@ def approach_candidates(
     to_arm /= np.linalg.norm(to_arm) or 1.0
     score = dirs @ to_arm
     free = clear >= clear_length - 1e-9
-    roomy = free & tube_clear(grid, target, radius, dirs, margin, clear_length, tube)
+    roomy = free & np.asarray(
+        tube_clear(grid, target, radius, dirs, margin, clear_length, tube), bool
+    )
     partial = ~free & (clear >= min_clear)
     by_score = np.argsort(-score)
     order = [i for i in by_score if roomy[i]] + [i for i in by_score if free[i] and not roomy[i]]

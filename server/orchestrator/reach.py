@@ -8,13 +8,14 @@ import time
 import numpy as np
 
 from hyreach.errors import HyReachError
+from hyreach.goals import GoalCandidate
 from server.orchestrator.context import ARM, ArmLink, JobContext, NoPlanError, ReachFailedError
 from server.orchestrator.executing import execute
 from server.orchestrator.pictures import path_picture
 from server.orchestrator.planning import plan_reach
 from server.orchestrator.scoring import Scorer
 from server.orchestrator.sensing import Scene, detect, explore, find_goal, reconstruct
-from server.orchestrator.verify import final_check
+from server.orchestrator.verify import final_check, perceived_gap
 from server.schemas import ReachResult
 from workers.perception.messages import MAX_VIEWS, DetectionReply
 from workers.planning.problem import Plan
@@ -49,17 +50,17 @@ async def run_reach(ctx: JobContext) -> ReachResult:
 
 async def plan_looking(
     ctx: JobContext, arm: ArmLink, scene: Scene, detection: DetectionReply
-) -> tuple[Plan, DetectionReply]:
+) -> tuple[Plan, DetectionReply, GoalCandidate]:
     """PLANNING, and when no plan is found because unknown space blocks the goal
     configurations, up to `look_rounds` times: next-best views aimed where it blocks them
     (the planner's `look_at`), the grid rebuilt, the goal located again, and planning again.
-    Returns the plan and the detection it was planned for."""
+    Returns the plan, the detection it was planned for and the candidate it reaches."""
     opts = ctx.request.options
     for look in range(opts.look_rounds + 1):
         assert scene.grid is not None
         try:
-            plan, _ = await plan_reach(ctx, scene.grid, scene.home, detection)
-            return plan, detection
+            plan, cand = await plan_reach(ctx, scene.grid, scene.home, detection)
+            return plan, detection, cand
         except NoPlanError as exc:
             if exc.look_at is None or look == opts.look_rounds or len(scene.views) >= MAX_VIEWS:
                 raise
@@ -78,7 +79,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
     js = await arm.run("joint_state")
     scene = Scene(home=np.r_[js.positions, js.pressures].astype(float))
     detection = await find_goal(ctx, arm, scene)
-    plan, detection = await plan_looking(ctx, arm, scene, detection)
+    plan, detection, cand = await plan_looking(ctx, arm, scene, detection)
     assert scene.grid is not None and detection.target is not None
     path = plan.tip_poses[1:] if len(plan.tip_poses) > 1 else plan.tip_poses
     planned = plan.waypoints[1:] if len(plan.waypoints) > 1 else plan.waypoints
@@ -86,7 +87,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
         await scorer.mark("executing")
     target = np.asarray(detection.target.position, float)
     # a plan to a stand-off goal ends off the surface: the guarded approach closes the gap
-    standoff = float(np.linalg.norm(path[-1][:3, 3] - target)) > detection.target.radius
+    standoff = cand in detection.candidates
     run = await execute(
         ctx,
         arm,
@@ -108,8 +109,9 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
         await scorer.finish()
     spent = 0.0 if scorer is None else scorer.seconds
     ctx.timings["total"] = round(time.perf_counter() - t0 - spent, 4)
-    # the perceived surface: a touch goal lies inside it, so the tip stops short of the pose
-    surface_gap = max(0.0, float(np.linalg.norm(p_tip - target)) - detection.target.radius)
+    # the perceived surface (a touch goal lies inside it, so the tip stops short of the pose):
+    # a round goal's sphere, any other shape's nearest reconstructed point
+    surface_gap = perceived_gap(p_tip, detection.target, ctx.request.goal)
     retreat = plan.waypoints[-1:-4:-1]  # the plan's last configurations, last first
     check = await final_check(
         ctx, arm, detection.target, p_tip, run.stopped, tip_error, scene.grid, retreat

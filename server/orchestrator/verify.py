@@ -108,6 +108,23 @@ def _rot_error(R_goal: Array, R: Array) -> Array:
     return 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
 
 
+def round_goal(goal: str) -> bool:
+    """Whether the goal text names a round object (or one of any shape), ranged by its sphere;
+    boxes, cylinders and elongated goals are ranged to their surface points."""
+    return parse_query(goal).spec.shape in ("round", "any")
+
+
+def perceived_gap(p_tip: Array, target: Target, goal: str) -> float:
+    """The sensed tip `p_tip` (3,) m to the perceived goal's surface (m, >= 0): the sphere of
+    a round goal, the nearest of the `target`'s surface points for any other shape (the
+    sphere when it has none)."""
+    p = np.asarray(p_tip, float)
+    if not round_goal(goal) and target.surface:
+        pts = np.asarray(target.surface, float)
+        return float(np.min(np.linalg.norm(pts - p, axis=1)))
+    return max(0.0, float(np.linalg.norm(p - np.asarray(target.position))) - target.radius)
+
+
 def in_view(view: CameraView, centre: Array, radius: float) -> tuple[bool, float]:
     """Whether a goal sphere (`centre` (3,) world m, `radius` m) reaches into `view`'s image,
     and the angle (deg) between the optical axis and the ray to its centre: that angle must be
@@ -341,14 +358,13 @@ async def _check(
         ctx.request.goal, views, target.radius, np.asarray(target.position, float)
     )
     rep = decode_sighting(await ctx.call(PERCEPTION, "sight", payload, ctx.timeouts.detect))
-    query = parse_query(ctx.request.goal)
     verdict = assess(
         p_tip,
         final,
         target.radius,
         rep.sightings,
         perceived=np.asarray(target.position, float),
-        round_goal=query.spec.shape in ("round", "any"),  # not a box, cylinder or elongated
+        round_goal=round_goal(ctx.request.goal),  # not a box, cylinder or elongated
         cameras=[v.T_world_cam[:3, 3] for v in views],
         surface=np.asarray(target.surface, float).reshape(-1, 3),
     )
