@@ -19,6 +19,11 @@ class LimitError(HyReachError):
     """A command is malformed (wrong shape, not finite) and cannot be clipped into limits."""
 
 
+class SelfCollisionError(LimitError):
+    """A commanded configuration would make the arm collide with itself; the message names the
+    colliding parts."""
+
+
 class BackendError(HyReachError):
     """An arm backend failed or was used out of its lifecycle (e.g. before `reset`)."""
 

@@ -18,21 +18,35 @@ takes the shape the planner checked against the grid, not whichever of the redun
 postures the network prefers for that tip pose; the network then closes the loop on the last
 waypoint only, from the planned final configuration, by differences of its predictions (so the
 arm keeps the planned posture; see `Executor._refine`).
+
+Grid guard (with a `MotionGuard`, as the service runs it): every move the closed loop
+commands off the planned configurations (the network's commands, the refinement's corrections,
+the guarded approach's jog) is checked in perception's grid with the planner's checker before
+it is sent; one that is not clear is refused, the previous command held, and that loop ends.
+
+Self-collision: planned configurations that make the arm collide with itself are refused
+before anything moves (`run` raises `SelfCollisionError` naming the waypoint and the colliding
+parts), and the `SafetyFilter` refuses any command (the network's, or a rate-limited step
+towards a planned configuration) that collides, or whose way from the previous command does,
+holding the previous command.
 """
 
 from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from hyreach.arm_description import DEFAULT_ARM, ArmDescription
+from hyreach.errors import SelfCollisionError
 from hyreach.se3 import Array, axis_angle_to_matrix, rotation_angle
+from hyreach.self_collision import SelfCollision
 from sim_backend.protocol import ArmBackend
 from workers.control.guarded import GuardedApproach, guarded_approach
+from workers.control.motion_guard import MotionGuard
 from workers.control.policy import Pose2ActPolicy
 from workers.control.safety import RateLimits, SafeCommand, SafetyFilter
 
@@ -84,6 +98,7 @@ class WaypointResult:
     position_error_m: float
     orientation_error_deg: float
     rejected: int = 0
+    refused: int = 0  # commands the filter refused (self-collision), the previous one held
     clipped_steps: int = 0
     rate_limited_steps: int = 0
     advanced_m: float = 0.0  # the guarded approach's sensed advance past the waypoint
@@ -117,17 +132,42 @@ class Executor:
         policy: Pose2ActPolicy,
         config: ExecutorConfig | None = None,
         model: ArmDescription = DEFAULT_ARM,
+        guard: MotionGuard | None = None,
     ) -> None:
         self.backend = backend
+        self.guard = guard  # checks the closed loop's moves in perception's grid
         self.policy = policy
         self.model = model  # the arm model the planner uses (the guarded approach's jog)
         self.config = config or ExecutorConfig()
         info = backend.describe()
         box = policy.output_range if self.config.clip_to_training_range else (None, None)
-        self.filter = SafetyFilter(info.lower, info.upper, self.config.rate, *box)
+        self.self_collision = SelfCollision(model)
+        self.filter = SafetyFilter(
+            info.lower,
+            info.upper,
+            self.config.rate,
+            box_lower=box[0],
+            box_upper=box[1],
+            self_collision=self.self_collision,
+        )
         # planned configurations: the backend's limits and the rate limits, not the network's box
-        self.plan_filter = SafetyFilter(info.lower, info.upper, self.config.rate)
+        self.plan_filter = SafetyFilter(
+            info.lower, info.upper, self.config.rate, self_collision=self.self_collision
+        )
         self._stop = threading.Event()
+
+    def guarded(self, cmd: SafeCommand, u_prev: Array) -> SafeCommand:
+        """`cmd` when there is no guard or its move from `u_prev` (9,) is clear in the grid
+        (`MotionGuard`); else the previous command held, refused with the reason."""
+        if self.guard is None or cmd.rejected or cmd.refused:
+            return cmd
+        if self.guard.clear(u_prev, cmd.applied):
+            return cmd
+        return replace(
+            cmd,
+            applied=np.asarray(u_prev, float).copy(),
+            refused="the move is not clear in perception's grid",
+        )
 
     def stop(self) -> None:
         """Halt at the next control step (thread-safe); also halts the motion in progress."""
@@ -147,13 +187,21 @@ class Executor:
     ) -> ExecutionResult:
         """Follow `waypoints` (each T_world_tip (4, 4), world frame, metres); with the planned
         `actuations` (K, 9) (rad, kPa) of the same waypoints, feed them forward (see the module
-        docstring)."""
+        docstring). Raises `SelfCollisionError` before anything moves when a planned
+        configuration makes the arm collide with itself."""
         if actuations is not None:
             actuations = np.asarray(actuations, dtype=float)
             if actuations.shape != (len(waypoints), 9) or not np.all(np.isfinite(actuations)):
                 raise ValueError(
                     f"actuations must be finite, shape ({len(waypoints)}, 9) like the waypoints;"
                     f" got {actuations.shape}"
+                )
+            bad = np.flatnonzero(self.self_collision.check(actuations, exact=False).collides)
+            if len(bad):
+                raise SelfCollisionError(
+                    f"planned configuration {bad[0]} of {len(actuations)} makes the arm collide"
+                    f" with itself: {self.self_collision.describe(actuations[bad[0]])}; "
+                    "refused, nothing moved"
                 )
         self._stop.clear()
         js = self.backend.joint_state()
@@ -222,6 +270,7 @@ class Executor:
                 last = self.filter(best[1], u_prev)  # last step: go back to the best seen
             else:
                 last = self._command(T_cur, ask.T, u_prev)
+            last = self.guarded(last, u_prev)
             u_prev, T_cur = self.apply(res, last, res.position_error_m)
         return res, u_prev, T_cur
 
@@ -232,6 +281,7 @@ class Executor:
         (with the sensed error `error_m` before it) and latch a stop the motion reported.
         Returns the applied actuations (9,) and the sensed tip pose (4, 4) after it."""
         res.rejected += int(cmd.rejected)
+        res.refused += int(bool(cmd.refused))
         res.clipped_steps += int(cmd.clipped.any())
         res.rate_limited_steps += int(cmd.rate_limited.any())
         report = self.backend.actuate(cmd.applied)
@@ -255,7 +305,7 @@ class Executor:
             cmd = self.plan_filter(u_plan, u_prev)
             err = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
             u_prev, T_cur = self.apply(res, cmd, err, "feedforward ")
-            if cmd.rejected or not cmd.rate_limited.any():
+            if cmd.rejected or cmd.refused or not cmd.rate_limited.any():
                 break  # the planned configuration is where the arm is now (or was refused)
         res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
         res.orientation_error_deg = float(np.degrees(rotation_angle(T_cur[:3, :3], T_goal[:3, :3])))
@@ -301,7 +351,10 @@ class Executor:
                 step: object = np.clip(u_new, u_plan - REFINE_REGION, u_plan + REFINE_REGION)
             except (RuntimeError, ValueError, FloatingPointError):
                 step = None
-            u_prev, T_cur = self.apply(res, self.plan_filter(step, u_prev), res.position_error_m)
+            cmd = self.guarded(self.plan_filter(step, u_prev), u_prev)
+            u_prev, T_cur = self.apply(res, cmd, res.position_error_m)
+            if cmd.refused:
+                break  # the correction would leave what the grid says is clear: hold here
         for _ in range(4):  # back to the best configuration seen (rate-limited steps)
             if res.reached or best[0] >= res.position_error_m - 1e-4 or self._stop.is_set():
                 break
@@ -324,6 +377,7 @@ def _merged(first: WaypointResult, then: WaypointResult) -> WaypointResult:
     """One waypoint's result from its feedforward part and the closed loop that followed."""
     then.steps += first.steps
     then.rejected += first.rejected
+    then.refused += first.refused
     then.clipped_steps += first.clipped_steps
     then.rate_limited_steps += first.rate_limited_steps
     then.trace = first.trace + then.trace

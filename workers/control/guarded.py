@@ -101,11 +101,13 @@ def guarded_approach(
         T_ask[:3, 3] = p0 + asked * a + _lateral(T_goal[:3, 3] - p0, a)
         step = jog(ex.model, u_prev, T_ask[:3, 3] - T_cur[:3, 3], u0 - REGION, u0 + REGION)
         before, u_before = T_cur[:3, 3].copy(), u_prev
-        cmd = ex.plan_filter(step, u_prev)
+        cmd = ex.guarded(ex.plan_filter(step, u_prev), u_prev)
         u_prev, T_cur = ex.apply(
             res, cmd, float(np.linalg.norm(T_goal[:3, 3] - before)), "approach "
         )
         steps += 1
+        if cmd.refused:  # the jog would collide with the arm itself or leave what the grid says
+            break  # is clear: no stall, no contact
         if np.linalg.norm(_lateral(T_cur[:3, 3] - T_ask[:3, 3], a)) > cfg.max_slip_m:
             # the tip slides off the line: it is touching and deflecting; step back, stop
             u_prev, T_cur = ex.apply(res, ex.plan_filter(u_before, u_prev), 0.0, "approach back ")

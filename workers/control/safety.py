@@ -6,7 +6,12 @@ unvalidated. In order:
    limits), flagged per actuation;
 3. rate limit: each joint moves at most `max_joint_step` rad and each pressure at most
    `max_pressure_step` kPa from the previous command, per control step;
-4. `hyreach.actuation.clip_actuation` against the backend's own limits, a last validation.
+4. `hyreach.actuation.clip_actuation` against the backend's own limits, a last validation;
+5. self-collision (`hyreach.self_collision`, when the filter has the arm's model): the command,
+   and the straight actuation-space line to it from the previous command (every `SELF_STEP` m
+   of motion), must keep the arm's capsules apart. A command that does not is refused before
+   anything moves: the previous command is held and `SafeCommand.refused` names the colliding
+   parts.
 """
 
 from __future__ import annotations
@@ -19,6 +24,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from hyreach.actuation import ACTUATION_NAMES, clip_actuation, validate_actuation
 from hyreach.arm_description import N_ACTUATIONS, N_JOINTS
 from hyreach.se3 import Array
+from hyreach.self_collision import SelfCollision
+
+SELF_STEP = 0.01  # m: no point of the arm moves farther between two self-checked configurations
 
 
 class RateLimits(BaseModel):
@@ -39,15 +47,19 @@ class RateLimits(BaseModel):
 
 @dataclass(frozen=True)
 class SafeCommand:
-    """What the filter lets through: `applied` (9,) plus why it differs from the prediction."""
+    """What the filter lets through: `applied` (9,) plus why it differs from the prediction;
+    `refused` says why a command was refused (the previous one held), empty when it was not."""
 
     applied: Array
     rejected: bool
     clipped: Array
     rate_limited: Array
+    refused: str = ""
 
     def describe(self) -> str:
         parts = ["non-finite prediction rejected, previous command held"] if self.rejected else []
+        if self.refused:
+            parts.append(f"refused, previous command held: {self.refused}")
         for label, mask in (("clipped", self.clipped), ("rate limited", self.rate_limited)):
             if mask.any():
                 names = ", ".join(ACTUATION_NAMES[i] for i in np.flatnonzero(mask))
@@ -60,7 +72,8 @@ class SafetyFilter:
 
     `lower`/`upper` (9,) are the backend's limits (`describe().lower/upper`); `box_lower` /
     `box_upper` (9,) the operating box (defaults to the limits); the box is intersected with
-    the limits."""
+    the limits. With `self_collision` (the arm's capsule model) every command is also checked
+    against self-collision (step 5 of the module docstring)."""
 
     def __init__(
         self,
@@ -69,6 +82,7 @@ class SafetyFilter:
         limits: RateLimits | None = None,
         box_lower: Array | None = None,
         box_upper: Array | None = None,
+        self_collision: SelfCollision | None = None,
     ) -> None:
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
@@ -78,6 +92,31 @@ class SafetyFilter:
             raise ValueError("operating box does not intersect the actuation limits")
         self.rate = limits or RateLimits()
         self._step = self.rate.vector()
+        self.self_collision = self_collision
+        if self_collision is not None:  # m of motion per unit of each actuation (a bound)
+            arm = self_collision.arm
+            length = float(np.abs(arm.dh[:, :2]).sum() + arm.rigid.mount_length + arm.soft.length)
+            per_kpa = 2.0 * arm.soft.length / arm.soft.pressure_max
+            self._per_unit = np.r_[np.full(N_JOINTS, length), np.full(3, per_kpa)]
+
+    def self_collision_of(self, u: Array, previous: Array | None = None) -> str:
+        """The colliding parts (`SelfCollision.describe`) of configuration `u` (9,), or of the
+        first configuration that collides on the straight line to it from `previous` (9,);
+        empty when the arm keeps clear of itself (or the filter has no model)."""
+        sc = self.self_collision
+        if sc is None:
+            return ""
+        u = np.asarray(u, dtype=float)
+        line = u[None]
+        if previous is not None:
+            prev = np.asarray(previous, dtype=float)
+            n = int(np.ceil(float(np.abs(u - prev) @ self._per_unit) / SELF_STEP))
+            line = prev + np.linspace(0.0, 1.0, max(n, 1) + 1)[1:, None] * (u - prev)
+        hit = np.flatnonzero(sc.check(line, exact=False).collides)
+        if not len(hit):
+            return ""
+        where = "" if hit[0] == len(line) - 1 else f" on the way, {hit[0] + 1}/{len(line)}"
+        return f"self-collision{where}: {sc.describe(line[hit[0]])}"
 
     def __call__(self, predicted: object, previous: Array) -> SafeCommand:
         """Filter `predicted` (anything; should be (9,)) given the last command sent (9,)."""
@@ -92,9 +131,8 @@ class SafetyFilter:
         boxed = np.clip(u, self.box_lower, self.box_upper)
         limited = np.clip(boxed, prev - self._step, prev + self._step)
         final = clip_actuation(limited, self.lower, self.upper)
-        return SafeCommand(
-            applied=final.applied,
-            rejected=False,
-            clipped=(boxed != u) | final.clipped,
-            rate_limited=limited != boxed,
-        )
+        clipped, rate_limited = (boxed != u) | final.clipped, limited != boxed
+        refused = self.self_collision_of(final.applied, prev)
+        if refused:
+            return SafeCommand(prev.copy(), False, clipped, rate_limited, refused)
+        return SafeCommand(final.applied, False, clipped, rate_limited)

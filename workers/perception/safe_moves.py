@@ -14,6 +14,11 @@ arm, `python -m bench.exploration_contacts`):
   the model's shape of it says little during a move. However it bends, a point of it at arc
   length s lies within s of its base: the segment's whole reach (its length, the camera ahead
   of the tip, its radius) is kept clear around the soft base.
+
+The arm must also keep clear of itself (`hyreach.self_collision`: rigid link against rigid link,
+the soft segment's model shape against the rigid arm) by `SELF_MARGIN`. That is more than
+twice `SAFE_STEP`, so between two checked configurations, which no point moves more than
+`SAFE_STEP` apart, two capsules come at most 2 `SAFE_STEP` closer and stay apart.
 """
 
 from __future__ import annotations
@@ -25,9 +30,11 @@ from hyreach.arm_description import N_JOINTS, ArmDescription
 from hyreach.backbone import backbone_points
 from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
+from hyreach.self_collision import SelfCollision
 
 SAFE_MARGIN = 0.02  # m: exploring keeps the arm this far from anything seen occupied
 SAFE_STEP = 0.005  # m: no point of the arm moves farther between two checked configurations
+SELF_MARGIN = 0.02  # m: and its capsules this far from each other (> 2 SAFE_STEP)
 MAX_LEGS = 32  # the most steps a move is split into to keep near its straight line
 
 
@@ -51,7 +58,8 @@ class SafeMoves:
     sample) `SAFE_MARGIN` m clear of the occupied voxels of `grid` (none given: no obstacle
     known) and above the surface the arm stands on (`mount_z`, world z, where the cameras may
     not have seen it: the table under the arm; the base column stands on it), and the soft
-    segment's reach (`soft_reach`, m, around its base) as clear; checked every `SAFE_STEP` m of
+    segment's reach (`soft_reach`, m, around its base) as clear, and the arm's capsules
+    `SELF_MARGIN` m clear of each other (`self_collision`); checked every `SAFE_STEP` m of
     motion (a bound: a joint moves no point farther than the arm's length per radian, a chamber
     bends the tip by at most twice the segment's length over its pressure range)."""
 
@@ -65,13 +73,16 @@ class SafeMoves:
         self.per_unit = np.r_[np.full(N_JOINTS, length), np.full(3, per_kpa)]
         self.n_rigid = arm.backbone.n_rigid
         self._moves: dict[bytes, bool] = {}
+        self.self_collision = SelfCollision(arm)
         self.soft_reach = (
             arm.soft.length + arm.camera.forward_offset + arm.soft.radius + SAFE_MARGIN
         )
 
     def clear(self, u: Array) -> NDArray[np.bool_]:
         """Per configuration of actuations `u` (B, 9): whether it is clear."""
-        bb = backbone_points(np.atleast_2d(u), self.arm)
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        apart = ~self.self_collision.check(u, SELF_MARGIN, exact=False).collides
+        bb = backbone_points(u, self.arm)
         pts = bb.points[:, : self.n_rigid]  # the last one is the soft segment's base
         gap = np.linalg.norm(np.diff(pts, axis=1), axis=-1)  # (B, N - 1)
         half = 0.5 * np.maximum(np.pad(gap, ((0, 0), (0, 1))), np.pad(gap, ((0, 0), (1, 0))))
@@ -84,7 +95,7 @@ class SafeMoves:
             idx = np.clip(idx, 0, np.asarray(self.grid.shape) - 1)
             c = self.clearance[idx[..., 0], idx[..., 1], idx[..., 2]]
             ok &= ~inside | (c >= need)
-        return np.all(ok, axis=1)
+        return np.all(ok, axis=1) & apart
 
     def pose(self, u: Array) -> bool:
         """Whether the configuration `u` (9,) is clear."""

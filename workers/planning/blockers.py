@@ -19,8 +19,8 @@ HOTSPOT_RADIUS = 0.05  # m: blocked samples within this of each other count as o
 def unknown_blocked_samples(checker: FeasibilityChecker, configs: Array) -> list[Array]:
     """Per configuration (B, 9) whose rigid links are blocked only by unknown voxels (every
     rigid sample clear of occupied voxels, some within their need of an unknown one; the soft
-    segment is not looked at), the world positions (k, 3) m of the rigid samples that unknown
-    voxels block."""
+    segment is not looked at; the arm clear of itself, which no view would change), the world
+    positions (k, 3) m of the rigid samples that unknown voxels block."""
     grid = checker.grid
     u = np.atleast_2d(np.asarray(configs, dtype=float))
     if not len(u):
@@ -35,9 +35,15 @@ def unknown_blocked_samples(checker: FeasibilityChecker, configs: Array) -> list
     inside = inside.reshape(pts.shape[:2])
     by_unknown = inside & (c_occ < need) & (c_free >= need)
     by_occupied = inside & (c_free < need)
+    sc = checker.self_collision
+    apart = (
+        np.ones(len(u), dtype=bool)
+        if sc is None
+        else ~sc.check(u, checker.self_need, exact=False).collides
+    )
     out = []
     for b in range(len(u)):
-        if by_unknown[b].any() and not by_occupied[b].any():
+        if apart[b] and by_unknown[b].any() and not by_occupied[b].any():
             out.append(pts[b, by_unknown[b]])
     return out
 

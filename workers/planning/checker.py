@@ -14,6 +14,10 @@ ablation: only the end effector is checked. Rigid links are capsules in every mo
 `rigid_only` makes every soft sample strict (the Rigid Only arm).
 `carve` lists balls (centre (3,) m, radius m) around goal objects: the soft segment may touch
 those freely (it is meant to reach the goal), while the rigid links still keep clear of them.
+In every mode a configuration whose arm collides with itself is infeasible
+(`hyreach.self_collision`: rigid link against rigid link, soft segment against the rigid arm;
+`self_collision=False` turns it off): its capsules must keep the motion margin's share of
+clearance (2 / sqrt(3) (margin - 1 mm)), so certified edges keep them apart all along.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from hyreach.backbone import rigid_polyline
 from hyreach.errors import LimitError
 from hyreach.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, UnknownPolicy
 from hyreach.se3 import Array
+from hyreach.self_collision import SelfCollision
 from workers.planning.kernels import MODE_POINTS, MODE_TIP, MODE_TUBE, check_batch, check_edges
 
 CheckMode = Literal["tube", "points", "tip"]
@@ -39,11 +44,13 @@ _MODES = {"tube": MODE_TUBE, "points": MODE_POINTS, "tip": MODE_TIP}
 @dataclass(frozen=True)
 class CheckResult:
     """Per configuration: rigid samples in collision (B,), soft samples in contact (B,), soft
-    backbone samples inside blocked voxels (B,), and whether it is feasible (B,)."""
+    backbone samples inside blocked voxels (B,), whether the arm collides with itself (B,) and
+    whether it is feasible (B,)."""
 
     rigid_hits: NDArray[np.int32]
     soft_hits: NDArray[np.int32]
     soft_inside: NDArray[np.int32]
+    self_collides: NDArray[np.bool_]
     feasible: NDArray[np.bool_]
 
 
@@ -57,6 +64,7 @@ def _clearance_mm(grid: OccupancyGrid, unknown: UnknownPolicy) -> NDArray[np.uin
 GROUP_SPAN = 0.12  # m: rigid samples are checked in chunks of this length, middle first
 SOFT_GROUP_SPAN = 0.05  # m of arc: soft samples likewise
 CARVE_REACH = 0.08  # m: beyond every soft need (radius + margins), well below the 255 mm cap
+SELF_NEED = 0.0  # m: the self-collision capsules' clearance without the motion margin
 
 
 def _carved_clearance_mm(
@@ -130,6 +138,7 @@ class FeasibilityChecker:
         motion_margin: float = 0.0,
         carve: list[tuple[Array, float]] | None = None,
         soft_unknown: UnknownPolicy | None = None,
+        self_collision: bool = True,
     ) -> None:
         n_soft = arm.backbone.n_soft
         if not 0 <= tau <= n_soft:
@@ -144,6 +153,8 @@ class FeasibilityChecker:
         half_diag = v * np.sqrt(3) / 2
         self._clearance = _clearance_mm(grid, unknown)
         soft_unknown = unknown if soft_unknown is None or rigid_only else soft_unknown
+        self.unknown, self.soft_unknown = unknown, soft_unknown
+        self.carve = [(np.asarray(c, dtype=float), float(r)) for c, r in carve or []]
         soft_base = (
             self._clearance if soft_unknown == unknown else _clearance_mm(grid, soft_unknown)
         )
@@ -257,6 +268,15 @@ class FeasibilityChecker:
             if self._soft_clearance is self._clearance
             else np.pad(self._soft_clearance, 1, constant_values=self._outside).ravel()
         )
+        # self-collision: capsules at least SELF_NEED apart, plus 2 / sqrt(3) (margin - 1 mm)
+        # with the margin (see `kernels._check_config`: the share that certifies edges)
+        self.self_collision: SelfCollision | None = SelfCollision(arm) if self_collision else None
+        self.self_need = SELF_NEED + 2.0 / np.sqrt(3.0) * max(self.motion_margin - 0.001, 0.0)
+        self_kernel = SelfCollision(arm).kernel_model  # (the kernel's types, also when off)
+
+        def self_part(need: float) -> tuple[object, ...]:
+            return (*self_kernel, float(need), bool(self_collision))
+
         arm_part = (self._dh, self._cos_alpha, self._sin_alpha, float(arm.rigid.mount_length))
         field_part = (
             self._dirs,
@@ -271,9 +291,15 @@ class FeasibilityChecker:
         )
 
         def model(
-            rigid_need: Array, group_need: Array, soft_group_need: Array, soft: float, pen: float
+            rigid_need: Array,
+            group_need: Array,
+            soft_group_need: Array,
+            soft: float,
+            pen: float,
+            self_need: float,
         ) -> tuple[object, ...]:
-            """The kernel's model tuple (`kernels.check_batch`) with these needs (mm)."""
+            """The kernel's model tuple (`kernels.check_batch`) with these needs (mm; the self
+            need in m)."""
             return (
                 *arm_part,
                 self._rigid_seg,
@@ -291,6 +317,7 @@ class FeasibilityChecker:
                 float(soft),
                 float(pen),
                 *field_part,
+                self_part(self_need),
             )
 
         self._model = model(
@@ -299,6 +326,7 @@ class FeasibilityChecker:
             self._soft_group_need,
             self._soft_need,
             self._pen_need,
+            self.self_need,
         )
         # the same checks with the needs the margin protects (what certified edges guarantee
         # between their checked configurations): every need less the margin, soft membership
@@ -310,6 +338,7 @@ class FeasibilityChecker:
             self._soft_group_need - m_mm,
             self._soft_need if mode == "points" else self._soft_need - m_mm,
             self._pen_need - m_mm,
+            SELF_NEED,
         )
 
     @property
@@ -349,10 +378,10 @@ class FeasibilityChecker:
 
     def _run(
         self, u: Array, stop: int, margin: bool = True
-    ) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int32]]:
-        """(rigid hits, soft hits, soft samples inside blocked voxels) (B,) each for
-        configurations u (B, 9) rad/kPa; `stop` as in `kernels.check_batch`; without `margin`,
-        against the needs less the motion margin."""
+    ) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.int32], NDArray[np.int32]]:
+        """(rigid hits, soft hits, soft samples inside blocked voxels, self-collision 0/1) (B,)
+        each for configurations u (B, 9) rad/kPa; `stop` as in `kernels.check_batch`; without
+        `margin`, against the needs less the motion margin."""
         u = np.ascontiguousarray(np.atleast_2d(np.asarray(u, dtype=np.float64)))
         if u.ndim != 2 or u.shape[1] != N_ACTUATIONS:
             raise LimitError(f"configurations must have shape (B, {N_ACTUATIONS}), got {u.shape}")
@@ -361,35 +390,42 @@ class FeasibilityChecker:
         rigid = np.zeros(u.shape[0], dtype=np.int32)
         soft = np.zeros(u.shape[0], dtype=np.int32)
         pen = np.zeros(u.shape[0], dtype=np.int32)
+        hit = np.zeros(u.shape[0], dtype=np.int32)
         model = self._model if margin else self._plain_model
-        check_batch(u, model, _MODES[self.mode], stop, rigid, soft, pen)
-        return rigid, soft, pen
+        check_batch(u, model, _MODES[self.mode], stop, rigid, soft, pen, hit)
+        return rigid, soft, pen, hit
 
     def counts(self, u: Array) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
         """(rigid hits (B,), soft hits (B,)) for configurations u (B, 9) rad/kPa."""
-        rigid, soft, _ = self._run(u, -1)
+        rigid, soft, _, _ = self._run(u, -1)
         return rigid, soft
 
     def _verdict(
-        self, rigid: NDArray[np.int32], soft: NDArray[np.int32], pen: NDArray[np.int32]
+        self,
+        rigid: NDArray[np.int32],
+        soft: NDArray[np.int32],
+        pen: NDArray[np.int32],
+        hit: NDArray[np.int32],
     ) -> NDArray[np.bool_]:
+        apart = hit == 0
         if self.mode == "tip":
-            return soft == 0
+            return (soft == 0) & apart
         if self.rigid_only:
-            return (rigid == 0) & (soft == 0)
+            return (rigid == 0) & (soft == 0) & apart
         if self.mode == "tube":  # may touch (tau), never pass through
-            return (rigid == 0) & (soft <= self.tau) & (pen == 0)
-        return (rigid == 0) & (soft <= self.tau)
+            return (rigid == 0) & (soft <= self.tau) & (pen == 0) & apart
+        return (rigid == 0) & (soft <= self.tau) & apart
 
     def check(self, u: Array, margin: bool = True) -> CheckResult:
         """Feasibility of configurations u (B, 9), with the exact counts; `margin` False checks
         the needs without the motion margin (what a certified edge guarantees all along it)."""
-        rigid, soft, pen = self._run(u, -1, margin)
+        rigid, soft, pen, hit = self._run(u, -1, margin)
         return CheckResult(
             rigid_hits=rigid,
             soft_hits=soft,
             soft_inside=pen,
-            feasible=self._verdict(rigid, soft, pen),
+            self_collides=hit > 0,
+            feasible=self._verdict(rigid, soft, pen, hit),
         )
 
     def feasible(self, u: Array, margin: bool = True) -> NDArray[np.bool_]:

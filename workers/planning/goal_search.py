@@ -274,7 +274,8 @@ def _no_goal_error(checker: FeasibilityChecker, tally: _Tally) -> PlanningError:
     else:
         cause = (
             f"unreachable in the grid: all {tally.converged} IK solutions put a rigid link in "
-            "occupied space or the soft segment into more contact than tau allows"
+            "occupied space, the arm into itself or the soft segment into more contact than "
+            "tau allows"
         )
     return PlanningError(
         "no_goal_configuration",

@@ -13,8 +13,12 @@ import numpy as np
 from numba import njit
 
 from hyreach.cc_kernels import cc_params
+from hyreach.self_collision import fill_soft, soft_middle, soft_needed
+from hyreach.self_collision import rigid_clearance as self_rigid_clearance
+from hyreach.self_collision import soft_clearance as self_soft_clearance
 
 MODE_TUBE, MODE_POINTS, MODE_TIP = 0, 1, 2
+SELF_SLOPE = math.sqrt(3.0) / 2.0  # field mm of slack per mm of self-clearance above its need
 
 
 @njit(cache=True, fastmath=False)
@@ -107,15 +111,23 @@ def _lookup(flat, shape, origin, inv_voxel, x, y, z, outside):
 # references of its array arguments at every call costs more than the whole tip-only check.
 @njit(cache=True, fastmath=False, _nrt=False)
 def _check_config(ub, pts, model, mode, stop, want_slack):
-    """(rigid hits, soft hits, soft samples inside blocked voxels, slack mm) of one
-    configuration ub (9,); `pts` (9, 3) is scratch, `model` the tuple `check_batch` documents.
+    """(rigid hits, soft hits, soft samples inside blocked voxels, slack mm, self-collision
+    0/1) of one configuration ub (9,); `pts` (9 + n, 3) is scratch (n: the self-collision
+    model's soft chords), `model` the tuple `check_batch` documents.
 
     The slack (computed when `want_slack`, meaningful when the configuration is feasible) is a
     lower bound, in field millimetres, of how far every constraint is from being violated: the
     least clearance above need over the rigid samples, over the soft samples not in contact
     (against the contact need) and over all soft samples (against the penetration need); in
     MODE_TIP the tip's alone. A chunk skipped whole contributes its middle's clearance minus
-    the chunk's need. A feasible configuration has slack >= 0."""
+    the chunk's need. The self-clearance c (m) above its need contributes
+    sqrt(3) / 2 (c - need) 1000: a motion that moves no point farther than D changes c by at
+    most 2 D, and the self need carries 2 / sqrt(3) times the margin less 1 mm, so that slack
+    certifies the same D as the field's. A feasible configuration has slack >= 0.
+
+    Self-collision (when the model's self part is enabled) is checked last, and only while the
+    verdict is open: a configuration self-collides when its least self-clearance is below the
+    self need."""
     (
         dh,
         cos_alpha,
@@ -144,6 +156,7 @@ def _check_config(ub, pts, model, mode, stop, want_slack):
         origin,
         voxel,
         outside,
+        self_model,
     ) = model
     inv_voxel = 1.0 / voxel
     slack = 1e9
@@ -204,7 +217,7 @@ def _check_config(ub, pts, model, mode, stop, want_slack):
             if stop >= 0 and rigid > 0:
                 break
         if stop >= 0 and rigid > 0:
-            return rigid, 0, 0, slack
+            return rigid, 0, 0, slack, 0
     # CC shape from the pressures: bending plane (cphi, sphi), curvature kappa (1/m). The
     # point at arc length s has half-angle h = kappa s / 2, radial offset 2 sin^2 h / kappa and
     # axial 2 sin h cos h / kappa. Sample i (s = (i + 1) soft_ds) has h = 2 (i + 1) q and a
@@ -271,11 +284,58 @@ def _check_config(ub, pts, model, mode, stop, want_slack):
                 slack = min(slack, c - pen_need)
         if stop >= 0 and (hits > stop or (pen > 0 and mode == MODE_TUBE)):
             break
-    return rigid, hits, pen, slack
+    self_hit = 0
+    decided = stop >= 0 and (hits > stop or (pen > 0 and mode == MODE_TUBE))
+    if self_model[7] and not decided:
+        need = self_model[6]
+        length = n_soft * soft_ds
+        cap = need
+        if want_slack and slack > 0.0:
+            cap = need + slack / SELF_SLOPE / 1000.0
+        best, _, _ = self_rigid_clearance(pts, self_model, cap, need)
+        if best >= need:
+            mx, my, mz = soft_middle(
+                r00, r01, r02, r10, r11, r12, r20, r21, r22, bx, by, bz, kappa, cphi, sphi, length
+            )
+            if soft_needed(pts, self_model, mx, my, mz, best):
+                n_chords = self_model[4].shape[1] - 1
+                fill_soft(
+                    pts,
+                    n_chords,
+                    r00,
+                    r01,
+                    r02,
+                    r10,
+                    r11,
+                    r12,
+                    r20,
+                    r21,
+                    r22,
+                    bx,
+                    by,
+                    bz,
+                    kappa,
+                    cphi,
+                    sphi,
+                    length,
+                )
+                best, _, _ = self_soft_clearance(pts, self_model, best, -1, -1, need)
+        if best < need:
+            self_hit = 1
+        if want_slack:
+            slack = min(slack, SELF_SLOPE * (best - need) * 1000.0)
+    return rigid, hits, pen, slack, self_hit
 
 
 @njit(cache=True, fastmath=False)
-def check_batch(u, model, mode, stop, rigid_hits, soft_hits, soft_pen):
+def _scratch(model):
+    """Scratch polyline (9 + n, 3): base, 6 DH origins, soft base, the n soft chord ends of the
+    self-collision model (+1 spare)."""
+    return np.empty((9 + model[27][4].shape[1], 3))
+
+
+@njit(cache=True, fastmath=False)
+def check_batch(u, model, mode, stop, rigid_hits, soft_hits, soft_pen, self_hits):
     """Count, per configuration u[b] (9,), rigid samples whose clearance is below their need
     (capsule radius + sample half-spacing + half a voxel diagonal) into rigid_hits[b], and soft
     samples whose clearance in the soft field (the grid with the goal carved out, or the same
@@ -286,24 +346,27 @@ def check_batch(u, model, mode, stop, rigid_hits, soft_hits, soft_pen):
     group_frac (G,), group_need (G,) mm, soft_ds m, n_soft, soft_group_start, soft_group_need
     mm, group_pad cells, soft_need mm, pen_need mm, chamber dirs (3, 2), p_max kPa, curvature
     coeffs, rigid field, soft field, padded shape (3,), padded origin (3,) m, voxel m, outside
-    mm). `rigid_seg` indexes the backbone polyline segment (1..7) of each rigid sample and
-    `rigid_frac` its position along it; soft sample i (0..n_soft-1) lies at arc length
+    mm, self model). `rigid_seg` indexes the backbone polyline segment (1..7) of each rigid
+    sample and `rigid_frac` its position along it; soft sample i (0..n_soft-1) lies at arc length
     (i + 1) soft_ds along the CC arc. Both are checked in chunks skipped whole when the chunk's
     middle has at least the chunk's need (a middle nearer than group_pad cells to a face never
     is). In MODE_TIP only the tip is checked (its hit goes to soft_hits, rigid_hits is 0); in
     MODE_POINTS soft_need is tiny (the paper's points-in-occupied-voxels count). soft_pen[b]
     counts soft backbone samples inside blocked voxels (penetration), except in MODE_POINTS.
-    Fields are whole millimetres (uint8), raveled and padded (see `_interp`).
+    Fields are whole millimetres (uint8), raveled and padded (see `_interp`). The self model is
+    `hyreach.self_collision.SelfCollision.kernel_model` followed by the self need (m) and
+    whether self-collision is checked; self_hits[b] is 1 where configuration b self-collides
+    (checked only while the verdict is open when stop >= 0, else 0).
 
     stop < 0 counts exactly. stop >= 0 only decides feasibility (the rigid links strict, at most
     `stop` soft contacts, in MODE_TUBE no penetration): counting ends at the first rigid hit
     (the soft counts are then left 0) or once the soft counts decide, so counts are lower bounds
-    but rigid_hits == 0, soft_hits <= stop and soft_pen == 0 hold exactly when they hold for the
-    exact counts."""
-    pts = np.empty((9, 3))  # polyline: base, 6 DH origins, soft base (+1 spare)
+    but rigid_hits == 0, soft_hits <= stop, soft_pen == 0 and self_hits == 0 hold exactly when
+    they hold for the exact counts."""
+    pts = _scratch(model)
     for b in range(u.shape[0]):
-        r, h, p, _ = _check_config(u[b], pts, model, mode, stop, False)
-        rigid_hits[b], soft_hits[b], soft_pen[b] = r, h, p
+        r, h, p, _, c = _check_config(u[b], pts, model, mode, stop, False)
+        rigid_hits[b], soft_hits[b], soft_pen[b], self_hits[b] = r, h, p, c
 
 
 @njit(cache=True, fastmath=False, _nrt=False)
@@ -312,17 +375,17 @@ def _check_at(a, b, t, ub, pts, model, mode, stop, want_slack):
     (`stop` as in `check_batch`), and its slack mm (`_check_config`)."""
     for j in range(9):
         ub[j] = a[j] + t * (b[j] - a[j])
-    r, h, p, slack = _check_config(ub, pts, model, mode, stop, want_slack)
+    r, h, p, slack, c = _check_config(ub, pts, model, mode, stop, want_slack)
     if mode == MODE_TIP:
-        return h == 0, slack
-    return r == 0 and h <= stop and (p == 0 or mode != MODE_TUBE), slack
+        return h == 0 and c == 0, slack
+    return r == 0 and h <= stop and (p == 0 or mode != MODE_TUBE) and c == 0, slack
 
 
 @njit(cache=True, fastmath=False)
 def check_edges(starts, ends, model, mode, stop, n_min, per_unit, margin_mm, ok, checked):
     """Feasibility of straight edges starts[e] -> ends[e] (E, 9), `stop` as in `check_batch`
-    (>= 0: the soft contacts allowed). ok[e] is set, checked[e] counts the configurations looked
-    at.
+    (>= 0: the soft contacts allowed; self-collision refuses a configuration too). ok[e] is
+    set, checked[e] counts the configurations looked at.
 
     margin_mm > 1 (the needs include a motion margin of that many mm) certifies the whole edge
     by conservative advancement: a feasible configuration with slack S (mm, `_check_config`)
@@ -336,7 +399,7 @@ def check_edges(starts, ends, model, mode, stop, n_min, per_unit, margin_mm, ok,
     any feasible configuration has), until the two sides cover each other. Without a margin,
     n_min[e] evenly spaced configurations are checked, ends first, then by bisection. Either
     way the first infeasible configuration ends the edge."""
-    pts = np.empty((9, 3))
+    pts = _scratch(model)
     ub = np.empty(9)
     root3k = math.sqrt(3.0) * 1000.0
     d_min = (margin_mm - 1.0) / root3k

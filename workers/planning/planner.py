@@ -175,7 +175,8 @@ def plan_path(
         raise PlanningError(
             "start_infeasible",
             f"the start configuration is in collision (rigid "
-            f"{start_check.rigid_hits[0]}, soft {start_check.soft_hits[0]} of tau {s.tau})",
+            f"{start_check.rigid_hits[0]}, soft {start_check.soft_hits[0]} of tau {s.tau}"
+            f"{', the arm collides with itself' if start_check.self_collides[0] else ''})",
         )
     goals, owner = goal_configurations(checker, arm, start, candidates, lower, upper, s, rng)
     t_ik = time.perf_counter()

@@ -95,9 +95,10 @@ def test_tau_is_a_monotone_budget(tau):
     u = _random_configs(200, 4)
     lo = FeasibilityChecker(grid, DEFAULT_ARM, tau=tau).check(u)
     want = (lo.rigid_hits == 0) & (lo.soft_hits <= tau) & (lo.soft_inside == 0)
-    assert np.all(lo.feasible == want)
+    assert np.all(lo.feasible == want & ~lo.self_collides)
     pts = FeasibilityChecker(grid, DEFAULT_ARM, tau=tau, mode="points").check(u)
-    assert np.all(pts.feasible == ((pts.rigid_hits == 0) & (pts.soft_hits <= tau)))
+    want = (pts.rigid_hits == 0) & (pts.soft_hits <= tau) & ~pts.self_collides
+    assert np.all(pts.feasible == want)
 
 
 def test_bad_inputs_are_refused(scene_grids):
@@ -168,5 +169,66 @@ def test_checking_without_the_margin_is_a_checker_built_without_it(scene_grids, 
     np.testing.assert_array_equal(a.rigid_hits, b.rigid_hits)
     np.testing.assert_array_equal(a.soft_hits, b.soft_hits)
     np.testing.assert_array_equal(a.soft_inside, b.soft_inside)
+    np.testing.assert_array_equal(a.self_collides, b.self_collides)
     np.testing.assert_array_equal(with_margin.feasible(u, margin=False), b.feasible)
     assert with_margin.feasible(u).sum() < b.feasible.sum()  # the margin is stricter
+
+
+def _free_grid() -> OccupancyGrid:
+    return OccupancyGrid.empty([-1.3, -1.3, -0.4], [1.3, 1.3, 1.5], 0.05, fill=FREE)
+
+
+# the wrist folded back so that the bent soft segment lies across the forearm
+FOLD = np.array([2.614, -2.106, 2.339, 0.244, -2.323, 1.185, 27.905, 37.305, 96.909])
+
+
+def _edge_through_the_fold(checker: FeasibilityChecker) -> tuple[np.ndarray, np.ndarray]:
+    """Two feasible configurations whose straight edge passes through FOLD (its middle)."""
+    for step in np.linspace(0.05, 1.5, 30):
+        d = np.zeros(9)
+        d[3] = step  # wrist 1
+        a, b = FOLD - d, FOLD + d
+        if checker.feasible(np.stack([a, b])).all():
+            return a, b
+    raise AssertionError("no clear ends found around the fold")
+
+
+@pytest.mark.parametrize("options", [{}, {"mode": "points"}, {"mode": "tip"}, {"rigid_only": True}])
+def test_a_self_colliding_configuration_is_infeasible(options):
+    grid = _free_grid()
+    checker = FeasibilityChecker(grid, DEFAULT_ARM, motion_margin=0.004, **options)
+    lenient = FeasibilityChecker(
+        grid, DEFAULT_ARM, motion_margin=0.004, self_collision=False, **options
+    )
+    home = np.asarray(HOME, float)
+    r = checker.check(np.stack([home, FOLD]))
+    assert r.feasible.tolist() == [True, False]
+    assert r.self_collides.tolist() == [False, True]
+    assert r.rigid_hits.tolist() == [0, 0]  # nothing else is in the way
+    assert checker.feasible(np.stack([home, FOLD])).tolist() == [True, False]
+    assert lenient.feasible(FOLD)[0]
+    a, b = _edge_through_the_fold(checker)
+    ok, _ = checker.edges(a[None], b[None], np.array([50]))
+    assert not ok[0]  # the certificate does not step over the collision
+    assert lenient.edges(a[None], b[None], np.array([50]))[0][0]
+
+
+def test_certified_edges_keep_the_arm_apart_all_along():
+    """Edges the margin certifies stay clear of self-collision at 300 evenly spaced
+    configurations, checked without the margin."""
+    checker = FeasibilityChecker(_free_grid(), DEFAULT_ARM, motion_margin=0.004)
+    rng = np.random.default_rng(21)
+    a = np.asarray(HOME) + np.c_[rng.uniform(-1.5, 1.5, (600, 6)), np.zeros((600, 3))]
+    a[:, 6:] = rng.uniform(0, 100, (600, 3))
+    b = a + np.c_[rng.normal(0, 0.4, (600, 6)), rng.normal(0, 30, (600, 3))]
+    b[:, 6:] = np.clip(b[:, 6:], 0, 100)
+    keep = checker.feasible(a) & checker.feasible(b)
+    a, b = a[keep], b[keep]
+    ok, _ = checker.edges(a, b, np.full(len(a), 2))
+    t = np.linspace(0, 1, 300)[:, None]
+    for e in np.flatnonzero(ok):
+        line = a[e] + t * (b[e] - a[e])
+        assert not checker.check(line, margin=False).self_collides.any()
+    assert 0 < ok.mean() < 1
+    along = [checker.check(a[e] + t * (b[e] - a[e]), margin=False) for e in np.flatnonzero(~ok)]
+    assert any(r.self_collides.any() for r in along)  # some edges were refused for it
