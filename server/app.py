@@ -1,5 +1,6 @@
-"""The FastAPI app: `create_app(settings)`; its lifespan opens the store (recovering jobs a
-previous gateway left running), the zenoh session and the job manager."""
+"""The FastAPI app: `create_app(settings)`; its lifespan opens the store, the zenoh session and
+the job manager, and recovers the jobs a previous gateway left running (their arms are stopped
+first, then the jobs are FAILED "interrupted")."""
 
 from __future__ import annotations
 
@@ -53,7 +54,7 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         metrics: Metrics = app.state.metrics
         bus = EventBus(store, lambda ev: metrics.events.labels(ev.type).inc())
         manager = JobManager(store, bus, fleet, cfg, metrics)
-        n = manager.recover()
+        n = await manager.recover()  # stops the arms those jobs had first
         if n:
             log.warning("%d job(s) left running by a previous gateway are now FAILED", n)
         app.state.gateway = Gateway(cfg, store, bus, fleet, manager, metrics)

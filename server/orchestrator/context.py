@@ -45,6 +45,7 @@ class JobContext:
     state: JobState = JobState.QUEUED
     timings: dict[str, float] = field(default_factory=dict)
     scored: dict[str, Any] = field(default_factory=dict)  # evaluation-only ReachResult fields
+    owner: str | None = None  # the job's owner lease (workers.runtime.lease) once it holds the arm
 
     def emit(self, type_: str, **data: Any) -> None:
         self.bus.publish(self.job_id, type_, _jsonable(data))
@@ -74,12 +75,13 @@ class JobContext:
 
 
 class ArmLink:
-    """The job's arm: `ZenohArm` calls run off the loop and give up when the node goes away."""
+    """The job's arm: `ZenohArm` calls run off the loop and give up when the node goes away;
+    its motion goes under the job's owner lease."""
 
     def __init__(self, ctx: JobContext) -> None:
         self.ctx = ctx
         self.arm_id = ctx.request.arm_id
-        self.proxy = ZenohArm(ctx.fleet.session, self.arm_id)
+        self.proxy = ZenohArm(ctx.fleet.session, self.arm_id, owner=ctx.owner)
 
     async def run(self, method: str, *args: object) -> Any:
         fn = getattr(self.proxy, method)

@@ -14,10 +14,12 @@ from typing import Any
 import numpy as np
 import zenoh
 
+from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
 from hyreach.wire import WireError, pack, unpack
 from server.orchestrator.context import CONTROL, ArmLink, JobContext, ReachFailedError
 from server.schemas import JobState
+from workers.control.motion_guard import GuardSpec
 from workers.runtime.client import WorkerUnavailableError
 
 STEP_BUDGET_S = 1.5  # s: generous wall time per control step, for the execute timeout
@@ -53,12 +55,15 @@ async def execute(
     on_waypoint: Callable[[int, int], None] | None = None,
     actuations: Array | None = None,
     approach_m: float = 0.0,
+    guard: tuple[GuardSpec, OccupancyGrid] | None = None,
 ) -> Execution:
     """Run the path `tip_poses` (K, 4, 4), world T_world_tip; returns when it ends. With the
     planned `actuations` (K, 9) the control worker feeds them forward (the body takes the
     planned shape) and closes the loop on the last waypoint; with `approach_m` > 0 it then
     advances the tip up to that far along the last waypoint's tangent, stopping at a sensed
-    stall (`workers.control.guarded`). `on_waypoint(index, of)` is called on the loop after
+    stall (`workers.control.guarded`). With a `guard` (its spec and perception's grid) every
+    move the closed loop commands off the planned configurations is checked in that grid first
+    (`workers.control.motion_guard`). `on_waypoint(index, of)` is called on the loop after
     each waypoint's event."""
     ctx.enter(JobState.EXECUTING, waypoints=len(tip_poses))
     loop = asyncio.get_running_loop()
@@ -113,7 +118,13 @@ async def execute(
                 if actuations is not None:
                     arrays["actuations"] = np.ascontiguousarray(actuations[offset:], dtype=float)
                 config = {"approach": {"depth_m": approach_m}}
-                payload = pack("execute", {"arm_id": arm.arm_id, "config": config}, arrays)
+                body: dict[str, Any] = {"arm_id": arm.arm_id, "config": config}
+                if ctx.owner is not None:  # the worker aborts the moment the job's token drops
+                    body["owner"] = ctx.owner
+                if guard is not None:
+                    body["guard"] = guard[0].model_dump()
+                    arrays["grid_states"] = np.ascontiguousarray(guard[1].states, np.uint8)
+                payload = pack("execute", body, arrays)
                 ctx.emit("execution", worker=wid, started=True, from_index=offset)
                 try:
                     _, data = await ctx.fleet.call(

@@ -1,8 +1,16 @@
 """The job manager: accepts reaches (only while a worker of every kind a reach needs is live),
 runs one at a time per arm (others wait, a bounded queue), cancels, stops arms, and closes
 every job with one final event. A cancelled or timed-out reach hands its arm on only once the
-arm node has confirmed that its motion ended. No job outlives the job timeout; a gateway start
-turns jobs left running into FAILED("interrupted")."""
+arm node has confirmed that its motion ended. No job outlives the job timeout.
+
+Owner leases (`workers.runtime.lease`): a job on an arm declares the liveliness token
+`hyreach/owners/<gateway id>/<job id>` and holds the arm under it (`acquire` on the arm node)
+for as long as it runs; its motion calls and control executions carry it, and the arm node and
+control worker halt the moment it drops, so a gateway that dies leaves nothing moving. The job
+releases the arm once the node says its motion has ended, then withdraws the token.
+
+A gateway start first stops (waiting for the node to confirm) every arm that a job left
+running had, then turns those jobs into FAILED("interrupted")."""
 
 from __future__ import annotations
 
@@ -23,12 +31,15 @@ from server.orchestrator.reach import run_reach
 from server.schemas import JobState, ReachRequest, ReachResult, StopReply
 from server.settings import GatewaySettings
 from server.store import INTERRUPTED, JobStore, StoredJob
+from workers.arm.messages import pack_acquire, pack_release
 from workers.runtime.client import RemoteError, WorkerUnavailableError
+from workers.runtime.lease import owner_key
 from workers.runtime.node import verb_key
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")
 ARM_SETTLE_S = 5.0  # s: longest wait for an arm node to confirm its motion ended
+RECOVER_WAIT_S = 5.0  # s: longest wait, at a start, to see an arm a job left running
 
 
 class QueueFullError(HyReachError):
@@ -62,22 +73,43 @@ class JobManager:
         self._arm_locks: defaultdict[str, asyncio.Lock] = defaultdict(asyncio.Lock)
         self._waiting: Counter[str] = Counter()
         self._active: dict[str, str] = {}  # arm id -> running job id
+        self.gateway_id = uuid.uuid4().hex[:12]  # names this gateway's owner tokens
 
     # ------------------------------------------------------------------------------- lifecycle
 
-    def recover(self) -> int:
-        """Close the jobs a previous gateway left unfinished: FAILED("interrupted")."""
+    async def recover(self) -> int:
+        """Close the jobs a previous gateway left unfinished: first stop every arm one of them
+        had begun on (control workers stop executing on it, the arm node confirms its motion
+        ended), then mark them FAILED("interrupted")."""
         jobs = self.store.unfinished()
+        arms = sorted({j.request.arm_id for j in jobs if j.state != JobState.QUEUED})
+        await asyncio.gather(*(self._stop_left_running(a) for a in arms))
         for job in jobs:
             self._finish(job.id, JobState.FAILED, INTERRUPTED, None)
         return len(jobs)
 
+    async def _stop_left_running(self, arm_id: str) -> None:
+        """Stop arm `arm_id`, which a job of a previous gateway was running on, once this
+        gateway sees it (waiting at most `RECOVER_WAIT_S`)."""
+        deadline = asyncio.get_running_loop().time() + RECOVER_WAIT_S
+        while not self.fleet.is_live(ARM, arm_id):
+            if asyncio.get_running_loop().time() >= deadline:
+                log.warning("arm %s had a job running but is not live: not stopped", arm_id)
+                return
+            await asyncio.sleep(0.05)
+        _, idle = await self._halt_arm(arm_id, ARM_SETTLE_S)
+        log.warning(
+            "arm %s had a job running: stopped%s",
+            arm_id,
+            "" if idle else f", but it did not confirm its motion ended in {ARM_SETTLE_S:.0f} s",
+        )
+
     async def shutdown(self) -> None:
         """Cancel every job (they end FAILED "interrupted") and halt their arms."""
-        for job_id in list(self._tasks):
+        for job_id, task in list(self._tasks.items()):
             self._why_cancelled[job_id] = INTERRUPTED
             await self._halt_arm(self.store.get(job_id).request.arm_id)  # type: ignore[union-attr]
-            self._tasks[job_id].cancel()
+            task.cancel()  # (a no-op for a job that ended meanwhile)
         if self._tasks:
             await asyncio.wait(list(self._tasks.values()), timeout=10)
 
@@ -126,12 +158,23 @@ class JobManager:
                     self._waiting[arm] -= 1
                     self._active[arm] = job_id
                     self._contexts[job_id] = ctx
+                    key = owner_key(self.gateway_id, job_id)
+                    token = self.fleet.session.liveliness().declare_token(key)
                     try:
-                        result = await asyncio.wait_for(run_reach(ctx), self.settings.timeouts.job)
-                    except (asyncio.CancelledError, TimeoutError):
-                        # the next reach gets the arm once its node says the motion has ended
-                        await _to_the_end(self._halt_arm(arm, ARM_SETTLE_S))
-                        raise
+                        try:
+                            await self._acquire(ctx, key)
+                            result = await asyncio.wait_for(
+                                run_reach(ctx), self.settings.timeouts.job
+                            )
+                        except (asyncio.CancelledError, TimeoutError):
+                            # the next reach gets the arm once its node says the motion ended
+                            await _to_the_end(self._halt_arm(arm, ARM_SETTLE_S))
+                            raise
+                    finally:
+                        try:
+                            await _to_the_end(self._release(ctx, key))
+                        finally:
+                            token.undeclare()  # anything still moving for this job halts now
                 state = JobState.DONE if result.reached else JobState.FAILED
                 reason = result.reason
             finally:
@@ -183,6 +226,38 @@ class JobManager:
                 "result": None if result is None else result.model_dump(mode="json"),
             },
         )
+
+    # ---------------------------------------------------------------------------- owner lease
+
+    async def _acquire(self, ctx: JobContext, key: str) -> None:
+        """Hold the job's arm under owner `key` (its token is up); an arm that is not live is
+        left to the reach to report."""
+        arm = ctx.request.arm_id
+        if not self.fleet.is_live(ARM, arm):
+            return
+        try:
+            await self.fleet.call(
+                ARM, "acquire", pack_acquire(key), self.settings.timeouts.arm_query, arm
+            )
+        except RemoteError as exc:
+            raise ReachFailedError(f"arm {arm} could not be held: {exc}") from None
+        ctx.owner = key
+
+    async def _release(self, ctx: JobContext, key: str) -> None:
+        """Give the job's arm back once its node says no motion is in progress (halting it
+        when it does not say so within `ARM_SETTLE_S`)."""
+        arm = ctx.request.arm_id
+        if ctx.owner is None or not self.fleet.is_live(ARM, arm):
+            return
+        release = pack_release(key, ARM_SETTLE_S)
+        reply = await asyncio.to_thread(
+            self._ask, verb_key(ARM, arm, "release"), release, 3.0 + ARM_SETTLE_S
+        )
+        if reply is not None and "code" in reply:  # refused: the arm is not ours any more
+            log.warning("arm %s refused job %s's release: %s", arm, ctx.job_id, reply)
+        elif reply is None or not reply.get("idle", False):
+            log.warning("arm %s still moving as job %s ends: stopping it", arm, ctx.job_id)
+            await self._halt_arm(arm, ARM_SETTLE_S)
 
     # ------------------------------------------------------------------------- cancel and stop
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from hyreach.errors import HyReachError
 from hyreach.goals import GoalCandidate
+from hyreach.occupancy import OccupancyGrid
 from server.orchestrator.context import ARM, ArmLink, JobContext, NoPlanError, ReachFailedError
 from server.orchestrator.executing import execute
 from server.orchestrator.pictures import path_picture
@@ -17,8 +18,9 @@ from server.orchestrator.scoring import Scorer
 from server.orchestrator.sensing import Scene, detect, explore, find_goal, reconstruct
 from server.orchestrator.verify import final_check, perceived_gap
 from server.schemas import ReachResult
-from workers.perception.messages import MAX_VIEWS, DetectionReply
-from workers.planning.problem import Plan
+from workers.control.motion_guard import GuardSpec
+from workers.perception.messages import MAX_VIEWS, DetectionReply, Target
+from workers.planning.problem import Plan, PlannerSettings
 
 
 async def run_reach(ctx: JobContext) -> ReachResult:
@@ -74,6 +76,21 @@ async def plan_looking(
     raise AssertionError("unreachable")  # the loop returns or raises
 
 
+def motion_guard(ctx: JobContext, grid: OccupancyGrid, target: Target) -> GuardSpec:
+    """The closed loop's guard for this job: perception's grid, the job's method and tau, the
+    goal carved as the planner carves it."""
+    opts = ctx.request.options
+    return GuardSpec(
+        origin=(float(grid.origin[0]), float(grid.origin[1]), float(grid.origin[2])),
+        voxel=float(grid.voxel),
+        method=opts.method,
+        tau=opts.tau,
+        target=(float(target.position[0]), float(target.position[1]), float(target.position[2])),
+        target_radius=float(target.radius),
+        carve_margin=PlannerSettings().carve_margin,
+    )
+
+
 async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float) -> ReachResult:
     """The stages after the reset (and the first truth reading, when scoring)."""
     js = await arm.run("joint_state")
@@ -95,6 +112,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
         None if scorer is None else scorer.on_waypoint,
         planned if ctx.request.options.feedforward else None,
         ctx.request.options.guarded_approach_m if standoff else 0.0,
+        guard=(motion_guard(ctx, scene.grid, detection.target), scene.grid),
     )
     pose = await arm.run("read_pose")
     p_tip = np.asarray(pose.position, float)

@@ -9,9 +9,13 @@ import numpy as np
 from hyreach.scoring import TruthSnapshot
 from hyreach.state import ActuationReport, BackendInfo, CameraView, JointState, TipPose
 from hyreach.wire import WireError, pack, unpack
+from workers.runtime.lease import check_owner
 
 KIND = "arm"
-VERBS = ("describe", "reset", "actuate", "pose", "joints", "capture", "stop")
+VERBS = (
+    "describe", "reset", "actuate", "pose", "joints", "capture", "stop", "acquire", "release"
+)  # fmt: skip
+MOTION_VERBS = ("reset", "actuate")  # refused from anyone but the holder while one is set
 TRUTH_VERB = "truth"  # evaluation only, served with --expose-truth (see docs/ZENOH.md)
 CAP_TRUTH_VERB = "truth_verb"  # in `describe` capabilities when the node serves `truth`
 
@@ -31,6 +35,36 @@ def _need(arrays: dict[str, np.ndarray], name: str, shape: tuple[int, ...]) -> n
             f"array {name!r} must have shape {shape}, got {None if a is None else a.shape}"
         )
     return a
+
+
+def pack_reset(scene: object, seed: int, owner: str | None = None) -> bytes:
+    """`reset` into `scene` (a built-in name, a path on the node's machine, or a scene object
+    as JSON) with `seed`; `owner`: the lease the caller moves the arm under."""
+    return pack("reset", _owned({"scene": scene, "seed": int(seed)}, owner))
+
+
+def pack_actuate(u: np.ndarray, owner: str | None = None) -> bytes:
+    """`actuate` to `u` (9,); `owner`: the lease the caller moves the arm under."""
+    return pack("actuate", _owned({}, owner), {"u": np.asarray(u, dtype=float)})
+
+
+def pack_acquire(owner: str) -> bytes:
+    """Take the arm for `owner` (an owner key whose liveliness token is up)."""
+    return pack("acquire", {"owner": owner})
+
+
+def pack_release(owner: str, wait_s: float = 0.0) -> bytes:
+    """Give the arm back; with `wait_s` > 0 once no motion is in progress (at most that long)."""
+    return pack("release", {"owner": owner, "wait_s": float(wait_s)})
+
+
+def owner_of(body: dict[str, Any]) -> str | None:
+    """The `owner` of a request body (None when absent; a malformed one is a `WireError`)."""
+    return check_owner(body.get("owner"))
+
+
+def _owned(body: dict[str, Any], owner: str | None) -> dict[str, Any]:
+    return body if owner is None else {**body, "owner": check_owner(owner)}
 
 
 def pack_pose(p: TipPose) -> bytes:

@@ -5,13 +5,21 @@ settling (or, asked to wait, once the motion has ended); one motion at a time pe
 second `actuate` or `reset` during a motion is refused with a clear error rather than queued).
 The arm's state (sensed tip pose and joint state) is published on hyreach/arm/<arm_id>/state
 after every reset, motion and stop, and repeated every `STATE_PERIOD` seconds as a heartbeat
-(without a new sensor reading)."""
+(without a new sensor reading).
+
+Owner leases (`workers.runtime.lease`): `acquire` makes an owner key the arm's holder; while
+one is set only motion verbs (`reset`, `actuate`) carrying that owner are served, anyone
+else's are refused naming the arm and its holder (`stop` and the readings are served to
+anyone). The node follows the holder's liveliness token and, the moment it drops, stops the
+motion (as `stop` does) and drops the holder; an owner that went away or released the arm is
+refused motion from then on. With no holder set, motion verbs are served as they come."""
 
 from __future__ import annotations
 
 import logging
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -29,6 +37,7 @@ from workers.arm.messages import (
     KIND,
     TRUTH_VERB,
     expect,
+    owner_of,
     pack_info,
     pack_joints,
     pack_pose,
@@ -38,10 +47,13 @@ from workers.arm.messages import (
     pack_view,
     unpack_truth_request,
 )
+from workers.runtime.lease import OwnerWatch, check_owner
 from workers.runtime.node import WorkerNode
 
 log = logging.getLogger(__name__)
 MAX_STOP_WAIT_S = 30.0  # the longest a `stop` may be asked to wait for the motion to end
+LOST_OWNER_SETTLE_S = 5.0  # s: how long a lost owner's motion is stopped until the arm is idle
+ENDED_OWNERS = 1024  # owners remembered as gone or released (their motion is refused)
 
 
 class ArmService:
@@ -52,8 +64,10 @@ class ArmService:
         backend: ArmBackend,
         publish: Callable[[bytes], None] | None = None,
         expose_truth: bool = False,
+        arm_id: str = "arm",
+        session: zenoh.Session | None = None,
     ) -> None:
-        self.backend = backend
+        self.backend, self.arm_id, self.session = backend, arm_id, session
         self.expose_truth = expose_truth
         if expose_truth and not callable(
             getattr(getattr(backend, "truth", None), "snapshot", None)
@@ -65,6 +79,15 @@ class ArmService:
         self._motion = threading.Lock()
         self._publish = publish
         self._last: tuple[TipPose, JointState] | None = None
+        self._lease = threading.Lock()  # guards the holder, its watch and the ended owners
+        self._holder: str | None = None
+        self._watch: OwnerWatch | None = None
+        self._ended: OrderedDict[str, str] = OrderedDict()  # owner -> why its lease ended
+
+    @property
+    def holder(self) -> str | None:
+        """The owner key the arm is held by (None: no holder, anyone may move it)."""
+        return self._holder
 
     def publish_state(self, event: str) -> None:
         """Publish the current state (no-op without a publisher; never raises)."""
@@ -87,12 +110,131 @@ class ArmService:
         except Exception as exc:
             log.warning("arm state publication failed: %s", exc)
 
-    def _exclusive(self, what: str) -> threading.Lock:
+    def _exclusive(self, what: str, owner: str | None) -> threading.Lock:
+        """The motion lock for a motion verb from `owner`: refused from anyone but the holder
+        while one is set (or from an owner whose lease ended), and during another motion."""
+        self._check_lease(what, owner)
         if not self._motion.acquire(blocking=False):
             raise BackendError(
                 f"the arm is busy with another motion; {what} refused (send stop first)"
             )
+        try:
+            self._check_lease(what, owner)  # again: the lease may have ended meanwhile
+        except BackendError:
+            self._motion.release()
+            raise
         return self._motion
+
+    def _check_lease(self, what: str, owner: str | None) -> None:
+        with self._lease:
+            why = self._ended.get(owner) if owner is not None else None
+            holder = self._holder
+        if why is not None:
+            raise BackendError(f"arm {self.arm_id}: the lease of {owner} {why}; {what} refused")
+        if holder is not None and owner != holder:
+            raise BackendError(
+                f"arm {self.arm_id} is held by {holder}; {what} from "
+                f"{owner or 'a caller without that lease'} refused (stop is always served)"
+            )
+
+    def _end(self, owner: str, why: str) -> None:
+        """Remember (bounded) that `owner`'s lease ended; call with `_lease` held."""
+        self._ended[owner] = why
+        self._ended.move_to_end(owner)
+        while len(self._ended) > ENDED_OWNERS:
+            self._ended.popitem(last=False)
+
+    def acquire(self, data: bytes) -> bytes:
+        """Make the request's owner the holder (it must be live). Refused while another live
+        owner holds the arm; one whose token is gone is replaced."""
+        owner = check_owner(expect(data, "acquire")[0].get("owner"))
+        if owner is None:
+            raise WireError("acquire needs 'owner': an owner key")
+        if self.session is None:
+            raise BackendError(f"arm {self.arm_id}: acquire needs a node on a zenoh session")
+        with self._lease:
+            if owner in self._ended:
+                raise BackendError(
+                    f"arm {self.arm_id}: the lease of {owner} {self._ended[owner]}; acquire refused"
+                )
+            if self._holder == owner:
+                return pack("held", {"arm_id": self.arm_id, "holder": owner})
+            if self._holder is not None and self._watch is not None and not self._watch.lost:
+                raise BackendError(
+                    f"arm {self.arm_id} is held by {self._holder}; acquire by {owner} refused"
+                )
+            if self._watch is not None:
+                self._watch.close()
+                self._watch = None
+            self._holder = None
+            self._watch = OwnerWatch(
+                self.session, owner, lambda: self._owner_lost(owner), f"arm {self.arm_id}"
+            )
+            self._holder = owner
+        log.info("arm %s held by %s", self.arm_id, owner)
+        return pack("held", {"arm_id": self.arm_id, "holder": owner})
+
+    def release(self, data: bytes) -> bytes:
+        """Give the arm back (the holder only). With `wait_s` > 0, once no motion is in
+        progress or `wait_s` has passed (the reply's `idle` says which); nothing is stopped.
+        The owner may not move the arm afterwards. Releasing an arm with no holder is a no-op."""
+        body, _ = expect(data, "release")
+        owner = check_owner(body.get("owner"))
+        if owner is None:
+            raise WireError("release needs 'owner': an owner key")
+        with self._lease:
+            holder = self._holder
+        if holder is not None and holder != owner:
+            raise BackendError(f"arm {self.arm_id} is held by {holder}; release by {owner} refused")
+        idle = self._wait_idle(_wait_s(body), halt=False)
+        with self._lease:
+            released = self._holder == owner
+            if released:
+                self._drop_holder()
+            self._end(owner, "was released")
+        if released:
+            log.info("arm %s released by %s", self.arm_id, owner)
+        return pack("released", {"arm_id": self.arm_id, "released": released, "idle": idle})
+
+    def _drop_holder(self) -> None:
+        """No holder any more; call with `_lease` held."""
+        if self._watch is not None:
+            self._watch.close()
+        self._holder, self._watch = None, None
+
+    def _owner_lost(self, owner: str) -> None:
+        """The holder's token dropped: stop the motion (until the arm is idle) and drop it."""
+        with self._lease:
+            self._end(owner, "ended: its owner went away")
+            if self._holder != owner:
+                return
+        log.warning("arm %s: holder %s went away; stopping the arm", self.arm_id, owner)
+        self.backend.stop()
+        idle = self._wait_idle(LOST_OWNER_SETTLE_S, halt=True)
+        with self._lease:
+            if self._holder == owner:
+                self._drop_holder()
+        if not idle:
+            log.warning("arm %s still moving after its holder went away", self.arm_id)
+
+    def _wait_idle(self, wait: float, halt: bool) -> bool:
+        """Until no motion is in progress (True) or `wait` s have passed (False); with `halt`,
+        stopping any motion begun meanwhile."""
+        if wait <= 0.0:
+            return not self._motion.locked()
+        deadline = time.monotonic() + wait
+        while not self._motion.acquire(timeout=0.05):
+            if time.monotonic() >= deadline:
+                return False
+            if halt:
+                self.backend.stop()  # a motion begun after the first stop
+        self._motion.release()
+        return True
+
+    def close(self) -> None:
+        """Stop following the holder's token."""
+        with self._lease:
+            self._drop_holder()
 
     def describe(self, data: bytes) -> bytes:
         info = self.backend.describe()
@@ -111,7 +253,7 @@ class ArmService:
             scene = ref
         else:
             raise WireError("reset needs 'scene': a built-in name, a path, or a scene object")
-        lock = self._exclusive("reset")
+        lock = self._exclusive("reset", owner_of(body))
         try:
             out = pack_pose(self.backend.reset(scene, seed))
             self.publish_state("reset")
@@ -120,11 +262,11 @@ class ArmService:
             lock.release()
 
     def actuate(self, data: bytes) -> bytes:
-        _, arrays = expect(data, "actuate")
+        body, arrays = expect(data, "actuate")
         u = arrays.get("u")
         if u is None:
             raise WireError("actuate needs an array 'u' of 9 actuations")
-        lock = self._exclusive("actuate")
+        lock = self._exclusive("actuate", owner_of(body))
         try:
             report = self.backend.actuate(np.asarray(u, dtype=float))
             self.publish_state("stopped" if report.stopped else "moved")
@@ -145,21 +287,14 @@ class ArmService:
         """Halt the motion in progress. With `wait_s` > 0 in the request, answer only once no
         motion is in progress (halting any begun meanwhile) or `wait_s` has passed; the reply's
         `idle` says which (a caller hands the arm on only after `idle`)."""
-        self.backend.stop()  # first: a stop is never refused
+        self.backend.stop()  # first: a stop is never refused, whoever holds the arm
         try:
-            body = expect(data, "stop")[0] if data else {}
-            wait = min(max(float(body.get("wait_s", 0.0)), 0.0), MAX_STOP_WAIT_S)
-        except (WireError, TypeError, ValueError):
+            wait = _wait_s(expect(data, "stop")[0] if data else {})
+        except WireError:
             wait = 0.0
         if wait == 0.0:
             return pack("stopped", {})
-        deadline = time.monotonic() + wait
-        while not self._motion.acquire(timeout=0.05):
-            if time.monotonic() >= deadline:
-                return pack("stopped", {"idle": False})
-            self.backend.stop()  # a motion begun after the first stop
-        self._motion.release()
-        return pack("stopped", {"idle": True})
+        return pack("stopped", {"idle": self._wait_idle(wait, halt=True)})
 
     def truth(self, data: bytes) -> bytes:
         """Evaluation only: the scoring facts about a goal object (simulator truth)."""
@@ -168,6 +303,14 @@ class ArmService:
         if truth is None:
             raise BackendError("no simulator truth yet: reset the arm into a scene first")
         return pack_truth(truth.snapshot(goal))
+
+
+def _wait_s(body: dict) -> float:
+    """A request's `wait_s`, bounded to 0..`MAX_STOP_WAIT_S` (0 when malformed)."""
+    try:
+        return min(max(float(body.get("wait_s", 0.0)), 0.0), MAX_STOP_WAIT_S)
+    except (TypeError, ValueError):
+        return 0.0
 
 
 STATE_PERIOD = 1.0  # s between idle state publications
@@ -201,6 +344,7 @@ class ArmNode(WorkerNode):
     def close(self) -> None:
         self._halt.set()
         super().close()
+        self._service.close()
 
 
 def serve_arm(
@@ -215,7 +359,7 @@ def serve_arm(
     `expose_truth` (evaluation only, simulated backends) the extra verb `truth` is served too;
     it never is by default."""
     publisher = session.declare_publisher(state_key(arm_id))
-    s = ArmService(backend, lambda data: publisher.put(data), expose_truth)
+    s = ArmService(backend, lambda data: publisher.put(data), expose_truth, arm_id, session)
     handlers = {
         "describe": s.describe,
         "reset": s.reset,
@@ -224,6 +368,8 @@ def serve_arm(
         "joints": s.joints,
         "capture": s.capture,
         "stop": s.stop,
+        "acquire": s.acquire,
+        "release": s.release,
     }
     if expose_truth:
         handlers[TRUTH_VERB] = s.truth

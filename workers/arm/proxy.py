@@ -1,7 +1,11 @@
-"""`ZenohArm`: the `ArmBackend` protocol implemented over zenoh, talking to an arm node."""
+"""`ZenohArm`: the `ArmBackend` protocol implemented over zenoh, talking to an arm node. Made
+with an `owner` (an owner key, `workers.runtime.lease`), its `reset` and `actuate` carry that
+lease, so they are served while the owner holds the arm (`acquire`) and refused once it is
+gone; without one they are served only while nobody holds the arm."""
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +23,11 @@ from sim_backend.protocol import SceneRef
 from workers.arm.messages import (
     KIND,
     TRUTH_VERB,
+    expect,
+    pack_acquire,
+    pack_actuate,
+    pack_release,
+    pack_reset,
     pack_truth_request,
     unpack_info,
     unpack_joints,
@@ -37,12 +46,19 @@ class ZenohArm:
     """A remote arm; same lifecycle and errors as a local backend."""
 
     def __init__(
-        self, session: zenoh.Session, arm_id: str, arm: ArmDescription | None = None
+        self,
+        session: zenoh.Session,
+        arm_id: str,
+        arm: ArmDescription | None = None,
+        owner: str | None = None,
     ) -> None:
         self.arm = arm or ArmDescription()
-        self.arm_id = arm_id
+        self.arm_id, self.owner = arm_id, owner
         self._client = WorkerClient(session, KIND)
         self._closed = False
+        self._refused: str | None = None  # why motion is no longer sent (refuse_motion)
+        self._moving = 0  # motion calls in flight
+        self._lock = threading.Lock()
 
     def _call(self, verb: str, payload: bytes, timeout: float = QUERY_TIMEOUT) -> bytes:
         if self._closed:
@@ -66,15 +82,51 @@ class ZenohArm:
         ref: object = scene.model_dump(mode="json") if isinstance(scene, Scene) else str(scene)
         if isinstance(scene, Path):
             ref = str(scene)
-        return unpack_pose(
-            self._call("reset", pack("reset", {"scene": ref, "seed": int(seed)}), MOTION_TIMEOUT)
-        )
+        return unpack_pose(self._move("reset", pack_reset(ref, seed, self.owner)))
 
     def actuate(self, u: Array) -> ActuationReport:
         arr = validate_actuation(u)  # malformed commands never leave this process
-        return unpack_report(
-            self._call("actuate", pack("actuate", {}, {"u": np.asarray(arr)}), MOTION_TIMEOUT)
-        )
+        return unpack_report(self._move("actuate", pack_actuate(np.asarray(arr), self.owner)))
+
+    def _move(self, verb: str, payload: bytes) -> bytes:
+        with self._lock:
+            if self._refused is not None:
+                raise BackendError(f"arm {self.arm_id}: {verb} not sent: {self._refused}")
+            self._moving += 1
+        try:
+            return self._call(verb, payload, MOTION_TIMEOUT)
+        finally:
+            with self._lock:
+                self._moving -= 1
+
+    def refuse_motion(self, why: str) -> None:
+        """Send no more `reset` or `actuate` through this proxy (they raise `BackendError`
+        with `why`); the readings and `stop` still work."""
+        with self._lock:
+            self._refused = why
+
+    @property
+    def in_motion(self) -> bool:
+        """Whether a `reset` or `actuate` sent through this proxy has not answered yet."""
+        with self._lock:
+            return self._moving > 0
+
+    def acquire(self, owner: str | None = None) -> str:
+        """Hold the arm for `owner` (default: this proxy's); its token must be live. Returns
+        the holder. Raises `BackendError` while another live owner holds it."""
+        key = owner or self.owner
+        if key is None:
+            raise BackendError("acquire needs an owner key")
+        return str(expect(self._call("acquire", pack_acquire(key)), "held")[0]["holder"])
+
+    def release(self, owner: str | None = None, wait_s: float = 0.0) -> bool:
+        """Give the arm back (with `wait_s`, once its motion has ended, at most that long).
+        Returns whether the arm was idle when released."""
+        key = owner or self.owner
+        if key is None:
+            raise BackendError("release needs an owner key")
+        data = self._call("release", pack_release(key, wait_s), QUERY_TIMEOUT + wait_s)
+        return bool(expect(data, "released")[0].get("idle", True))
 
     def read_pose(self) -> TipPose:
         return unpack_pose(self._call("pose", pack("pose_request", {})))

@@ -2,11 +2,16 @@
 controller, publishing progress per waypoint.
 
 Verbs on `hyreach/control/<id>/<verb>` (token `hyreach/workers/control/<id>`):
-- `execute`: body {arm_id, config (ExecutorConfig)}, array waypoints (K, 4, 4) world T_world_tip,
-  optional array actuations (K, 9) (rad, kPa: the planner's configurations of the waypoints, fed
-  forward; see `workers.control.executor`) -> `execution_result` {reached, stopped, steps,
-  waypoints: [{index, reached, steps, position_error_m, orientation_error_deg}]}; one execution
-  at a time per arm.
+- `execute`: body {arm_id, config (ExecutorConfig), guard (GuardSpec, optional)}, array
+  waypoints (K, 4, 4) world T_world_tip, optional array actuations (K, 9) (rad, kPa: the
+  planner's configurations of the waypoints, fed forward; see `workers.control.executor`),
+  with a guard the array grid_states (X, Y, Z) uint8 (perception's grid, in which the closed
+  loop's moves are checked; `workers.control.motion_guard`) -> `execution_result` {reached,
+  stopped, steps, waypoints: [{index, reached, steps, position_error_m, orientation_error_deg}]};
+  one execution at a time per arm.
+  With `owner` (an owner key, `workers.runtime.lease`) the worker follows the owner's liveliness
+  token and aborts the moment it drops (halting the arm's motion, sending no more), and moves
+  the arm under that lease; an owner that is not live is refused.
 - `stop`: body {arm_id} -> halts that execution at its next control step (and the arm's motion).
 Progress: a `waypoint_progress` frame put on `hyreach/control/<id>/progress` after each
 waypoint. The arm is reached only through `ZenohArm`: the worker never imports the simulator.
@@ -14,21 +19,29 @@ waypoint. The arm is reached only through `ZenohArm`: the worker never imports t
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import threading
+import time
 
 import numpy as np
 import zenoh
 from pydantic import BaseModel, ConfigDict, Field
 
-from hyreach.errors import BackendError
+from hyreach.arm_description import DEFAULT_ARM
+from hyreach.errors import BackendError, HyReachError
 from hyreach.wire import WireError, pack, unpack
 from workers.arm.proxy import ZenohArm
 from workers.control.executor import ExecutionResult, Executor, ExecutorConfig, WaypointResult
+from workers.control.motion_guard import GuardSpec, MotionGuard
 from workers.control.policy import Pose2ActPolicy
+from workers.runtime.lease import OWNER_PATTERN, OwnerWatch
 from workers.runtime.node import WorkerNode
 
+log = logging.getLogger(__name__)
 KIND = "control"
 MAX_WAYPOINTS = 500
+ABORT_SETTLE_S = 5.0  # s: how long an aborted execution's motion in flight is stopped
 
 
 class ExecuteRequest(BaseModel):
@@ -36,6 +49,15 @@ class ExecuteRequest(BaseModel):
 
     arm_id: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_\-]+$")
     config: ExecutorConfig = Field(default_factory=ExecutorConfig)
+    owner: str | None = Field(
+        None,
+        pattern=OWNER_PATTERN,
+        description="the owner lease it runs under (workers.runtime.lease): followed, the "
+        "execution aborts the moment its token drops; None: unsupervised (tests, tools)",
+    )
+    guard: GuardSpec | None = Field(
+        None, description="check the closed loop's moves in the grid sent as 'grid_states'"
+    )
 
 
 def _summary(w: WaypointResult) -> dict[str, object]:
@@ -85,35 +107,59 @@ class ControlService:
                 f"actuations must be finite, of shape (K, 9) with K = {len(wp)} like the"
                 f" waypoints; got {acts.shape}"
             )
-        arm = ZenohArm(self.session, req.arm_id)
+        guard = None
+        if req.guard is not None:
+            states = arrays.get("grid_states")
+            if states is None or states.ndim != 3 or states.dtype != np.uint8:
+                raise WireError("a guard needs 'grid_states', a 3-D uint8 array")
+            guard = MotionGuard.build(req.guard, states, DEFAULT_ARM)
+        arm = ZenohArm(self.session, req.arm_id, owner=req.owner)
+        watch: OwnerWatch | None = None
         try:
-            executor = Executor(arm, self.policy, req.config)
+            executor = Executor(arm, self.policy, req.config, guard=guard)
             with self._lock:
                 if req.arm_id in self._running:
                     raise BackendError(f"arm {req.arm_id} is already executing a path")
                 self._running[req.arm_id] = executor
 
             def progress(w: WaypointResult) -> None:
-                self._progress.put(pack("waypoint_progress", {"arm_id": req.arm_id, **_summary(w)}))
+                if watch is None or not watch.lost:  # nobody to report to once it is gone
+                    body = {"arm_id": req.arm_id, **_summary(w)}
+                    self._progress.put(pack("waypoint_progress", body))
 
             try:
+                if req.owner is not None:  # its token drops: stop now, send no more motion
+                    what = f"the execution on arm {req.arm_id}"
+                    owner = req.owner
+                    watch = OwnerWatch(
+                        self.session, owner, lambda: _abort(arm, executor, owner), what
+                    )
                 result: ExecutionResult = executor.run(
                     list(wp), on_waypoint=progress, actuations=acts
                 )
+            except HyReachError as exc:
+                if watch is not None and watch.lost:
+                    raise BackendError(
+                        f"execution on arm {req.arm_id} aborted: its owner {req.owner} went away"
+                    ) from exc
+                raise
             finally:
+                if watch is not None:
+                    watch.close()
                 with self._lock:
                     self._running.pop(req.arm_id, None)
         finally:
             arm.close()
-        return pack(
-            "execution_result",
-            {
-                "reached": result.reached,
-                "stopped": result.stopped,
-                "steps": result.steps,
-                "waypoints": [_summary(w) for w in result.waypoints],
-            },
-        )
+        reply: dict[str, object] = {
+            "reached": result.reached,
+            "stopped": result.stopped,
+            "steps": result.steps,
+            "waypoints": [_summary(w) for w in result.waypoints],
+        }
+        if watch is not None and watch.lost:
+            log.warning("execution on arm %s aborted: owner %s went away", req.arm_id, req.owner)
+            reply["aborted"] = f"its owner {req.owner} went away"
+        return pack("execution_result", reply)
 
     def stop(self, data: bytes) -> bytes:
         _, body, _ = unpack(data)
@@ -123,6 +169,18 @@ class ControlService:
         if executor is not None:
             executor.stop()
         return pack("stopped", {"arm_id": arm_id, "was_running": executor is not None})
+
+
+def _abort(arm: ZenohArm, executor: Executor, owner: str) -> None:
+    """The owner went away: send no more motion, halt the execution at once and stop the arm
+    until the motion in flight has answered (at most `ABORT_SETTLE_S`)."""
+    arm.refuse_motion(f"its owner {owner} went away")
+    executor.stop()  # the executor ends at its next control step; the arm stops now
+    deadline = time.monotonic() + ABORT_SETTLE_S
+    while arm.in_motion and time.monotonic() < deadline:
+        time.sleep(0.05)
+        with contextlib.suppress(HyReachError):
+            arm.stop()  # a motion that reached the node after the first stop
 
 
 def serve(

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import threading
 import time
+import uuid
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -20,11 +21,14 @@ from fastapi.testclient import TestClient
 from hyreach.state import ActuationReport
 from hyreach.wire import pack, unpack
 from server.app import create_app
+from server.schemas import JobState, ReachRequest
 from server.settings import GatewaySettings
+from server.store import INTERRUPTED, JobStore
 from sim_backend.factory import make_backend
 from sim_backend.protocol import ArmBackend
 from tests.server.conftest import HEADERS, KEY, stub_workers, wait_workers
 from workers.arm.node import ArmService, serve_arm
+from workers.arm.proxy import ZenohArm
 from workers.perception.messages import decode_viewpoints_request, encode_viewpoints
 from workers.runtime.node import WorkerNode
 from workers.runtime.session import ZenohSettings, open_session
@@ -115,6 +119,60 @@ def test_cancel_mid_motion_then_resubmit_gets_the_arm(
         assert "arm_reset" in [e["type"] for e in events], events[-1]["data"]  # not "busy"
         assert arm.moving.wait(20)
         assert c.delete(f"/reach/{again}", headers=HEADERS).json()["state"] == "CANCELLED"
+
+
+def test_a_restarted_gateway_stops_the_arm_before_marking_its_job_interrupted(
+    tmp_path: Path, hub: tuple[zenoh.Session, ZenohSettings], arm: Decelerating
+) -> None:
+    """A gateway killed mid-path: its store still says EXECUTING, the path goes on without it.
+    The next gateway stops that arm (until the node confirms its motion ended), then marks
+    the job FAILED("interrupted"); a new reach on the arm then gets it (not "busy")."""
+    db = tmp_path / "jobs.db"
+    store = JobStore(db)
+    old = uuid.uuid4().hex
+    store.create(old, ReachRequest(goal="the red apple", arm_id=ARM))
+    store.set_state(old, JobState.EXECUTING)
+    store.close()
+    session = open_session(hub[1])
+    leftover = ZenohArm(session, ARM)  # the dead gateway's path, still being driven
+    ended: dict[str, Any] = {}
+
+    def move() -> None:
+        u = np.r_[arm.joint_state().positions, arm.joint_state().pressures]
+        leftover.actuate(u)
+        ended["at"] = time.time()
+
+    mover = threading.Thread(target=move)
+    t0 = time.time()
+    while time.time() - t0 < 10:
+        try:
+            leftover.describe()
+            break
+        except Exception:
+            time.sleep(0.05)
+    mover.start()
+    try:
+        assert arm.moving.wait(10)
+        settings = GatewaySettings(api_key=KEY, db_path=db, zenoh=hub[1])
+        with TestClient(create_app(settings)) as c:
+            job = c.get(f"/reach/{old}", headers=HEADERS).json()
+            assert job["state"] == "FAILED" and job["reason"] == INTERRUPTED
+            assert "at" in ended, "the arm was still moving when the job was marked interrupted"
+            assert not arm.moving.is_set()  # (stopped: a motion here lasts 20 s unless stopped)
+            marked = c.app.state.gateway.store.get(old).updated  # type: ignore[attr-defined]
+            assert ended["at"] <= marked, "marked interrupted before the arm confirmed it stopped"
+            wait_workers(c)
+            body = {"goal": "the red apple", "arm_id": ARM, "scene": "open"}
+            again = c.post("/reach", json=body, headers=HEADERS).json()["id"]
+            events = _events(c, again, {"arm_reset", "final"})
+            assert "arm_reset" in [e["type"] for e in events], events[-1]["data"]  # not "busy"
+            assert arm.moving.wait(20)
+            assert c.delete(f"/reach/{again}", headers=HEADERS).json()["state"] == "CANCELLED"
+    finally:
+        arm.stop()
+        mover.join(10)
+        leftover.close()
+        session.close()
 
 
 def test_stop_asked_to_wait_answers_once_the_motion_ended() -> None:

@@ -1,0 +1,73 @@
+"""The closed loop's grid guard (`workers.control.motion_guard`): a move into what perception's
+grid says is occupied is not sent; moves in free space are, and the executor holds the previous
+command when one is refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hyreach import DEFAULT_ARM
+from hyreach.backbone import rigid_polyline
+from hyreach.scene.schema import Box
+from hyreach.wire import WireError, pack
+from sim_backend.ground_truth_grid import voxelise
+from workers.control.executor import Executor
+from workers.control.motion_guard import GuardSpec, MotionGuard
+from workers.control.policy import Pose2ActPolicy
+from workers.control.safety import SafeCommand
+from workers.control.worker import ControlService
+
+HOME = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0.0, 0.0, 0.0, 0.0])
+TABLE = Box(name="table", position=(0.45, 0.0, -0.02), size=(1.5, 1.2, 0.04))
+
+
+def swung() -> np.ndarray:
+    """HOME with the base joint turned 0.8 rad: the arm sweeps sideways."""
+    u = HOME.copy()
+    u[0] += 0.8
+    return u
+
+
+def guard_with_block() -> MotionGuard:
+    """A 12 cm block where the swung arm's wrist is (and the home arm's is not)."""
+    elbow = rigid_polyline(swung()[None], DEFAULT_ARM)[0, -2]
+    home_elbow = rigid_polyline(HOME[None], DEFAULT_ARM)[0, -2]
+    assert np.linalg.norm(elbow - home_elbow) > 0.25
+    block = Box(name="block", position=tuple(elbow), size=(0.12, 0.12, 0.12))
+    grid = voxelise([TABLE, block])
+    spec = GuardSpec(origin=tuple(grid.origin), voxel=grid.voxel, tau=6)
+    return MotionGuard.build(spec, grid.states, DEFAULT_ARM)
+
+
+def test_a_move_into_an_occupied_voxel_is_not_clear():
+    guard = guard_with_block()
+    assert guard.clear(HOME, HOME)
+    small = HOME.copy()
+    small[0] -= 0.02  # away from the block
+    assert guard.clear(HOME, small)
+    assert not guard.clear(HOME, swung())
+
+
+def test_the_executor_holds_the_previous_command_when_the_guard_refuses(arm):
+    ex = Executor(arm, Pose2ActPolicy.load(), guard=guard_with_block())
+    go = SafeCommand(swung(), False, np.zeros(9, bool), np.zeros(9, bool))
+    held = ex.guarded(go, HOME)
+    assert held.refused and np.array_equal(held.applied, HOME)
+    small = HOME.copy()
+    small[0] -= 0.02
+    ok = SafeCommand(small, False, np.zeros(9, bool), np.zeros(9, bool))
+    assert ex.guarded(ok, HOME) is ok
+    assert Executor(arm, Pose2ActPolicy.load()).guarded(go, HOME) is go  # no guard: as asked
+
+
+def test_a_guard_without_its_grid_is_a_clear_error():
+    svc = ControlService.__new__(ControlService)  # the request is refused before any arm is used
+    spec = GuardSpec(origin=(0.0, 0.0, 0.0), voxel=0.01)
+    msg = pack(
+        "execute",
+        {"arm_id": "arm0", "guard": spec.model_dump()},
+        {"waypoints": np.tile(np.eye(4), (1, 1, 1))},
+    )
+    with pytest.raises(WireError, match="grid_states"):
+        svc.execute(msg)
