@@ -61,6 +61,7 @@ def measure_objects(scene: str, trials: int, seed: int) -> dict[str, Any]:
             arm.reset(scene, seed + k)
             names = arm.scene_instance.goal_names
             goal = names[k % len(names)]
+            assert arm.truth is not None  # the simulator's truth scores the benchmark
             start = 100 * arm.truth.snapshot(goal).surface_distance_m
             gc = goal_configuration_by_ik(arm, goal, policy.u_lo, policy.u_hi, HOME, seed=k)
             if gc is None:
@@ -69,6 +70,7 @@ def measure_objects(scene: str, trials: int, seed: int) -> dict[str, Any]:
             img = capture_goal_image(arm, gc.actuation, policy.hw)
             arm.reset(scene, seed + k)
             reach_with_img2act(arm, policy, goal_image=img)
+            assert arm.truth is not None
             end = arm.truth.snapshot(goal)
             rows.append({"goal": goal, "start_cm": start, "goal_image_cm": 100 * gc.surface_m,
                          "end_cm": 100 * max(0.0, end.surface_distance_m),

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import ValidationError
 
@@ -74,7 +74,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         where = ".".join(str(x) for x in err["loc"])
         raise ConfigError(f"bad training setting {where}: {err['msg']}") from None
     ds, metas = _load_datasets(args.data)
-    scenes = {m.get("scene") for m in metas} - {None}
+    scenes = {str(m["scene"]) for m in metas if m.get("scene") is not None}
     if scenes and scenes != {args.scene}:
         raise ConfigError(f"--data holds scene(s) {sorted(scenes)}, not {args.scene!r}")
     init = Img2ActPolicy.load(args.init) if args.init else None
@@ -116,7 +116,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if not len(goals):
         raise ConfigError("the checkpoint holds no held-out goals (test_actuations)")
     goals = np.random.default_rng(args.seed).permutation(goals)
-    modes = ("direct", "delta") if args.mode == "both" else (args.mode,)
+    modes: tuple[Literal["direct", "delta"], ...] = (
+        ("direct", "delta") if args.mode == "both" else (args.mode,)
+    )
     with PyBulletArm() as arm:
         arm.reset(args.scene, args.seed)
         trials = evaluate_img2act(arm, policy, goals, np.asarray(HOME), args.max_steps,

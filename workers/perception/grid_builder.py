@@ -90,7 +90,7 @@ def fill_holes(depth: Array) -> Array:
             continue
         lab = padded_lab[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w]
         border = ~hole & (lab > 0)  # a finite cell next to a hole cell
-        np.minimum.at(fill, lab[border], depth[border])
+        np.minimum.at(fill, np.asarray(lab[border], np.intp), depth[border])
     fill[0] = np.nan  # label 0: the finite cells themselves
     fill[~np.isfinite(fill)] = np.nan
     return np.where(hole, fill[labels], depth)

@@ -109,7 +109,7 @@ def _lookup(flat, shape, origin, inv_voxel, x, y, z, outside):
 
 # Without numba's reference counting: this function allocates nothing, and counting the
 # references of its array arguments at every call costs more than the whole tip-only check.
-@njit(cache=True, fastmath=False, _nrt=False)
+@njit(cache=True, fastmath=False, _nrt=False)  # type: ignore[call-overload]
 def _check_config(ub, pts, model, mode, stop, want_slack):
     """(rigid hits, soft hits, soft samples inside blocked voxels, slack mm, self-collision
     0/1) of one configuration ub (9,); `pts` (9 + n, 3) is scratch (n: the self-collision
@@ -369,7 +369,7 @@ def check_batch(u, model, mode, stop, rigid_hits, soft_hits, soft_pen, self_hits
         rigid_hits[b], soft_hits[b], soft_pen[b], self_hits[b] = r, h, p, c
 
 
-@njit(cache=True, fastmath=False, _nrt=False)
+@njit(cache=True, fastmath=False, _nrt=False)  # type: ignore[call-overload]
 def _check_at(a, b, t, ub, pts, model, mode, stop, want_slack):
     """Whether the configuration a + t (b - a) (into ub (9,)) passes the feasibility verdict
     (`stop` as in `check_batch`), and its slack mm (`_check_config`)."""

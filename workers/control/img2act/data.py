@@ -176,8 +176,10 @@ def _collect_chunks(
     finally:
         if backend is None:
             arm.close()
-    with (out / "rates.jsonl").open("a") as f:
-        f.write(json.dumps({"rows": done, "seconds": round(time.perf_counter() - t0, 2)}) + "\n")
+    with (out / "rates.jsonl").open("a") as rates:
+        rates.write(
+            json.dumps({"rows": done, "seconds": round(time.perf_counter() - t0, 2)}) + "\n"
+        )
 
 
 def merge_images(out: str | Path) -> Path:
