@@ -362,10 +362,16 @@ class _Derived:
     kappa_max: float
 
 
-@lru_cache(maxsize=8)
 def _derive(arm: ArmDescription, home: tuple[float, ...], n_soft: int) -> _Derived:
     """Radii, half lengths, the checked pairs and the excluded ones of the capsule model (see
-    the module docstring); cached per arm, home and chord count."""
+    the module docstring); cached per arm (by its JSON: a description holds arrays, which
+    cannot be compared as cache keys), home and chord count."""
+    return _derive_cached(arm.model_dump_json(), home, n_soft)
+
+
+@lru_cache(maxsize=8)
+def _derive_cached(arm_json: str, home: tuple[float, ...], n_soft: int) -> _Derived:
+    arm = ArmDescription.model_validate_json(arm_json)
     L = arm.soft.length
     ds = L / n_soft
     span = curvature_from_net(np.linspace(0.0, 1.0, 1001), arm.soft.curvature_coeffs)

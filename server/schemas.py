@@ -64,6 +64,12 @@ class ReachOptions(BaseModel):
         "blocked the goal configurations, each followed by planning again",
     )
     plan_attempts: Int = Field(3, ge=1, le=8, description="planning attempts (replans)")
+    operator_guarantee: bool | None = Field(
+        None,
+        description="count space no camera view covered as free (the operator keeps the "
+        "workspace outside the scene clear); null: on for simulated arms, off for hardware, "
+        "where unseen space stays unknown and the rigid links keep out of it",
+    )
     approach: Literal["touch", "standoff"] = Field(
         "standoff",
         description="the goal poses planned first: 'standoff' (1 cm off the estimated "

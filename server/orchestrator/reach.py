@@ -76,6 +76,9 @@ async def plan_looking(
     raise AssertionError("unreachable")  # the loop returns or raises
 
 
+SIMULATED_KINDS = ("pybullet", "rigid-only", "planar")  # arms whose workspace is known clear
+
+
 def motion_guard(ctx: JobContext, grid: OccupancyGrid, target: Target) -> GuardSpec:
     """The closed loop's guard for this job: perception's grid, the job's method and tau, the
     goal carved as the planner carves it."""
@@ -94,7 +97,12 @@ def motion_guard(ctx: JobContext, grid: OccupancyGrid, target: Target) -> GuardS
 async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float) -> ReachResult:
     """The stages after the reset (and the first truth reading, when scoring)."""
     js = await arm.run("joint_state")
-    scene = Scene(home=np.r_[js.positions, js.pressures].astype(float))
+    info = await arm.run("describe")
+    guarantee = ctx.request.options.operator_guarantee
+    scene = Scene(
+        home=np.r_[js.positions, js.pressures].astype(float),
+        operator_guarantee=info.kind in SIMULATED_KINDS if guarantee is None else guarantee,
+    )
     detection = await find_goal(ctx, arm, scene)
     plan, detection, cand = await plan_looking(ctx, arm, scene, detection)
     assert scene.grid is not None and detection.target is not None

@@ -20,6 +20,7 @@ from workers.perception.exploration import ExplorationSettings
 from workers.perception.messages import (
     MAX_VIEWS,
     DetectionReply,
+    ReconstructionSettings,
     decode_detection,
     decode_reconstruction,
     decode_viewpoints,
@@ -38,6 +39,8 @@ class Scene:
     views: list[CameraView] = field(default_factory=list)
     visited: list[Array] = field(default_factory=list)  # (9,) where each view was taken
     cloud: PointCloud | None = None
+    # space no view covered counts as free (`ReconstructionSettings.operator_guarantee`)
+    operator_guarantee: bool = False
     grid: OccupancyGrid | None = None
 
 
@@ -104,7 +107,11 @@ async def reconstruct(ctx: JobContext, scene: Scene) -> None:
         data = await ctx.call(
             PERCEPTION,
             "reconstruct",
-            encode_reconstruct_request(scene.views, visited=np.array(scene.visited)),
+            encode_reconstruct_request(
+                scene.views,
+                ReconstructionSettings(operator_guarantee=scene.operator_guarantee),
+                visited=np.array(scene.visited),
+            ),
             ctx.timeouts.reconstruct,
         )
         scene.cloud, scene.grid, rep = decode_reconstruction(data)

@@ -195,6 +195,12 @@ class ReconstructionSettings(BaseModel):
     lower: Vec3 = (-0.45, -0.65, -0.04)
     upper: Vec3 = (1.2, 0.65, 1.0)
     max_depth: float = Field(1.2, gt=0.1, le=5.0, description="m")
+    operator_guarantee: bool = Field(
+        False,
+        description="space no view ever covered is free: the operator keeps the workspace "
+        "outside the scene clear (the simulated arms' setting); off, it stays unknown, which "
+        "the planner counts as occupied for the rigid links (a real arm's default)",
+    )
 
 
 class ReconstructRequest(BaseModel):

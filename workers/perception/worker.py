@@ -68,7 +68,9 @@ class PerceptionService:
         recon = StereoReconstructor()
         cloud = recon.reconstruct(views)
         t1 = time.perf_counter()
-        gs = GridSettings(lower=s.lower, upper=s.upper, voxel=s.voxel)
+        gs = GridSettings(
+            lower=s.lower, upper=s.upper, voxel=s.voxel, unseen_free=s.operator_guarantee
+        )
         grid = build_grid(cloud, views, gs, visited, self.arm)
         timings = {**recon.timings, "reconstruct_s": t1 - t0, "grid_s": time.perf_counter() - t1}
         return encode_reconstruction(cloud, grid, timings)

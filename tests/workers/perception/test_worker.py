@@ -5,8 +5,10 @@ import time
 import numpy as np
 import pytest
 
+from hyreach.occupancy import FREE, UNKNOWN
 from hyreach.wire import WireError, pack
 from workers.perception.messages import (
+    ReconstructionSettings,
     decode_detection,
     decode_reconstruction,
     decode_viewpoints,
@@ -44,6 +46,26 @@ def test_service_reconstructs_and_refuses_bad_frames():
                 {"rgb": rgb, "T_world_cam": np.zeros((2, 4, 4)), "K": np.zeros((2, 3, 3))},
             )
         )
+
+
+def test_unseen_space_is_free_only_under_the_operator_guarantee():
+    """A real arm's default: space no view covered stays unknown (the rigid links keep out of
+    it); the simulated arms' setting (`operator_guarantee`) makes it free."""
+    tex = texture()
+    views = [render_plane(T, tex) for T in camera_grid(2, 1)]
+    service = PerceptionService()
+    grids = {}
+    for guarantee in (False, True):
+        settings = ReconstructionSettings(operator_guarantee=guarantee)
+        _, grids[guarantee], _ = decode_reconstruction(
+            service.reconstruct(encode_reconstruct_request(views, settings, visited=HOME[None]))
+        )
+    unseen, seen_free = grids[False].states, grids[True].states
+    assert (unseen == UNKNOWN).sum() > (seen_free == UNKNOWN).sum()
+    # the guarantee only turns unknown voxels free; everything observed is the same
+    changed = unseen != seen_free
+    assert changed.any()
+    assert np.all(unseen[changed] == UNKNOWN) and np.all(seen_free[changed] == FREE)
 
 
 def test_malformed_queries_are_refused():
