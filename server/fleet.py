@@ -7,6 +7,7 @@ from __future__ import annotations
 import asyncio
 import itertools
 import threading
+import time
 from collections import defaultdict
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -138,11 +139,19 @@ class Fleet:
                 raise WorkerUnavailableError(f"{what} ({verb}); none left of that kind")
             wid = ids[next(self._rr) % len(ids)]
             tried.append(wid)
+            t0 = time.monotonic()
             try:
                 data = await self.run_watched(
                     kind, wid, self._get, verb_key(kind, wid, verb), payload, timeout
                 )
-                why = f"no answer to {verb!r} within {timeout:.0f} s"
+                spent = time.monotonic() - t0
+                why = (
+                    f"no answer to {verb!r} within {timeout:.0f} s"
+                    if spent >= 0.9 * timeout
+                    # the query ended early with no reply: nothing serves the verb any more
+                    else f"{kind} worker {wid} did not serve {verb!r}: the call ended without "
+                    f"a reply after {spent:.2f} s (the worker is gone or not serving it)"
+                )
             except WorkerLostError as exc:
                 data, why = None, str(exc)
             if data is not None:
