@@ -19,7 +19,7 @@ test: setup
 	$(PY) -m pytest
 
 lint: setup
-	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check . && $(VENV)/bin/mypy hyreach sim_backend clients workers bench
+	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check . && $(VENV)/bin/mypy hyreach sim_backend clients workers bench server
 
 bench: setup
 	$(PY) -m bench.sim_bench && $(PY) -m bench.planning_bench && $(PY) -m bench.control_bench && $(PY) -m bench.service_bench

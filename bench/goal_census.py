@@ -95,7 +95,7 @@ def census(
     balls = target_balls(candidates, s.carve_margin)
     checker = make_checker(grid, arm, s, balls)
     relaxed = make_checker(unknown_as_free(grid), arm, s, balls)
-    wider = make_checker(grid, arm, s, [(c, r + WIDER_CARVE) for c, r in balls])
+    wider = make_checker(grid, arm, s, [(c, r + WIDER_CARVE, k + WIDER_CARVE) for c, r, k in balls])
     lower, upper = planning_bounds(arm, start, s)
     lo_c, hi_c = SweepSpec().bounds()
     out = []

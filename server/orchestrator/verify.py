@@ -270,7 +270,9 @@ def _clear_move(
     the planner's own checker."""
     opts = ctx.request.options
     settings = PlannerSettings(method=opts.method, tau=opts.tau)
-    carve = [(np.asarray(target.position, float), target.radius + settings.carve_margin)]
+    carve = [
+        (np.asarray(target.position, float), target.radius + settings.carve_margin, target.radius)
+    ]
     checker = make_checker(grid, DEFAULT_ARM, settings, carve)
     ok, _ = checker.edges(u_from[None], u_to[None], np.array([16]))
     return bool(ok[0])

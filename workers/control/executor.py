@@ -36,6 +36,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -46,6 +47,7 @@ from hyreach.se3 import Array, axis_angle_to_matrix, rotation_angle
 from hyreach.self_collision import SelfCollision
 from sim_backend.protocol import ArmBackend
 from workers.control.guarded import GuardedApproach, guarded_approach
+from workers.control.model_step import model_step
 from workers.control.motion_guard import MotionGuard
 from workers.control.policy import Pose2ActPolicy
 from workers.control.safety import RateLimits, SafeCommand, SafetyFilter
@@ -53,6 +55,7 @@ from workers.control.safety import RateLimits, SafeCommand, SafetyFilter
 REFINE_GAIN = 0.8  # share of the network's differential correction applied per step
 # how far (rad x6, kPa x3) the refinement may take the actuations from the planned final ones
 REFINE_REGION = np.array([0.15] * 6 + [25.0] * 3)
+BACKTRACK = (0.5, 0.25)  # shares of a refused closed-loop move tried before it is given up
 
 
 class ExecutorConfig(BaseModel):
@@ -72,6 +75,13 @@ class ExecutorConfig(BaseModel):
     max_correction_m: float = Field(0.08, ge=0)
     rate: RateLimits = Field(default_factory=RateLimits)
     clip_to_training_range: bool = True
+    refine: Literal["auto", "network", "model"] = Field(
+        "auto",
+        description="the last waypoint's closed-loop correction: the network's differences "
+        "(`network`), the arm model's local inverse (`model`, `workers.control.model_step`), "
+        "or the network where the planned configuration lies in its training range and the "
+        "model elsewhere (`auto`)",
+    )
     approach: GuardedApproach = Field(
         default_factory=GuardedApproach,
         description="after the last waypoint, advance along its tip tangent until contact "
@@ -168,6 +178,21 @@ class Executor:
             applied=np.asarray(u_prev, float).copy(),
             refused="the move is not clear in perception's grid",
         )
+
+    def guarded_toward(self, u_to: object, u_prev: Array, filt: SafetyFilter) -> SafeCommand:
+        """The move from `u_prev` (9,) towards the actuations `u_to` (9,) through `filt` and
+        the grid guard (`guarded`); when the guard refuses the whole move, the same move at
+        `BACKTRACK` shares of its length, the first that is clear (a correction near the goal
+        often only overshoots what the grid leaves clear). The last refusal when none is."""
+        cmd = self.guarded(filt(u_to, u_prev), u_prev)
+        if not cmd.refused or self.guard is None or u_to is None:
+            return cmd
+        target = np.asarray(u_to, float)
+        for share in BACKTRACK:
+            shorter = self.guarded(filt(u_prev + share * (target - u_prev), u_prev), u_prev)
+            if not shorter.refused:
+                return shorter
+        return cmd
 
     def stop(self) -> None:
         """Halt at the next control step (thread-safe); also halts the motion in progress."""
@@ -327,6 +352,7 @@ class Executor:
         res = WaypointResult(index, False, 0, np.inf, np.inf)
         best = (np.inf, u_prev, T_cur)
         u_plan = u_prev.copy()
+        network = self.refines_with_network(u_plan)
         worse = 0
         while True:
             err = T_goal[:3, 3] - T_cur[:3, 3]
@@ -343,15 +369,20 @@ class Executor:
                 break
             if res.steps >= cfg.max_steps or self._stop.is_set() or worse >= 2:
                 break  # budget spent, stopped, or the corrections stopped helping
-            if res.steps > 0:
+            if res.steps > 0 and network:
                 ask.correct(err, T_goal[:3, :3] @ T_cur[:3, :3].T)
             try:
-                pair = self.policy.predict_batch(np.stack([T_cur, T_cur]), np.stack([ask.T, T_cur]))
-                u_new = u_prev + REFINE_GAIN * (pair[0] - pair[1])
+                if network:
+                    pair = self.policy.predict_batch(
+                        np.stack([T_cur, T_cur]), np.stack([ask.T, T_cur])
+                    )
+                    u_new = u_prev + REFINE_GAIN * (pair[0] - pair[1])
+                else:  # the model's Jacobian on the sensed error: already a feedback step
+                    u_new = u_prev + REFINE_GAIN * model_step(u_prev, err, self.model)
                 step: object = np.clip(u_new, u_plan - REFINE_REGION, u_plan + REFINE_REGION)
-            except (RuntimeError, ValueError, FloatingPointError):
+            except (RuntimeError, ValueError, FloatingPointError, np.linalg.LinAlgError):
                 step = None
-            cmd = self.guarded(self.plan_filter(step, u_prev), u_prev)
+            cmd = self.guarded_toward(step, u_prev, self.plan_filter)
             u_prev, T_cur = self.apply(res, cmd, res.position_error_m)
             if cmd.refused:
                 break  # the correction would leave what the grid says is clear: hold here
@@ -364,6 +395,15 @@ class Executor:
             if not cmd.rate_limited.any():
                 break
         return res, u_prev, T_cur
+
+    def refines_with_network(self, u_plan: Array) -> bool:
+        """Whether the last waypoint's correction from the planned configuration `u_plan`
+        (9,) uses the network (see `ExecutorConfig.refine`): under `auto`, when `u_plan` lies
+        in the network's training range."""
+        if self.config.refine != "auto":
+            return self.config.refine == "network"
+        lo, hi = self.policy.output_range
+        return bool(np.all(u_plan >= lo) and np.all(u_plan <= hi))
 
     def _command(self, T_cur: Array, T_ask: Array, u_prev: Array) -> SafeCommand:
         try:

@@ -62,7 +62,13 @@ class MotionGuard:
         carve = (
             []
             if spec.target is None
-            else [(np.asarray(spec.target, float), spec.target_radius + spec.carve_margin)]
+            else [
+                (
+                    np.asarray(spec.target, float),
+                    spec.target_radius + spec.carve_margin,
+                    spec.target_radius,
+                )
+            ]
         )
         return cls(make_checker(grid, arm, settings, carve))
 

@@ -12,8 +12,10 @@ segment may brush up to tau samples against things but never go through a wall, 
 (which lets a thin wall be crossed at the cost of a point or two). "tip" is the No-Shape
 ablation: only the end effector is checked. Rigid links are capsules in every mode.
 `rigid_only` makes every soft sample strict (the Rigid Only arm).
-`carve` lists balls (centre (3,) m, radius m) around goal objects: the soft segment may touch
-those freely (it is meant to reach the goal), while the rigid links still keep clear of them.
+`carve` lists balls (centre (3,) m, radius m[, core m]) around goal objects: the soft segment
+may touch those freely (it is meant to reach the goal), while the rigid links still keep clear of
+them; occupied voxels are freed only where they are joined to the goal's core (its own radius),
+so nothing else near the goal (a board in front of it) is carved away (`carved_voxels`).
 In every mode a configuration whose arm collides with itself is infeasible
 (`hyreach.self_collision`: rigid link against rigid link, soft segment against the rigid arm;
 `self_collision=False` turns it off): its capsules must keep the motion margin's share of
@@ -22,6 +24,8 @@ clearance (2 / sqrt(3) (margin - 1 mm)), so certified edges keep them apart all 
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -67,28 +71,62 @@ CARVE_REACH = 0.08  # m: beyond every soft need (radius + margins), well below t
 SELF_NEED = 0.0  # m: the self-collision capsules' clearance without the motion margin
 
 
+Carve = tuple[Array, float] | tuple[Array, float, float]
+
+
+def ball_parts(ball: Carve) -> tuple[Array, float, float]:
+    """(centre (3,) m, radius m, core m) of a carve ball; see `carved_voxels`."""
+    centre, radius = np.asarray(ball[0], float), float(ball[1])
+    core = float(ball[2]) if len(ball) > 2 else radius
+    return centre, radius, min(core, radius)
+
+
+def carved_voxels(grid: OccupancyGrid, ball: Carve) -> NDArray[np.int64]:
+    """Indices (N, 3) of the voxels a carve ball (centre, radius, core) frees: every voxel
+    whose centre lies within `radius` plus a voxel (the goal's radius plus the carve margin),
+    except occupied voxels that do not belong to the goal: an occupied voxel is freed only when
+    its 26-connected blob of occupied voxels inside the ball reaches the core (within `core`,
+    the goal's own radius, plus half a voxel diagonal). So the goal's own surface is freed even
+    where it lies outside a radius perception underestimated, while a board or a wall near the
+    goal, not joined to it, is not (a goal behind a board would otherwise free the board near
+    it, and the soft segment would be planned through it). A ball given as (centre, radius)
+    has core = radius."""
+    c, radius, core = ball_parts(ball)
+    lo, hi = _ball_block(grid, c, radius + grid.voxel, 0.0)
+    axes = [np.arange(a, b) for a, b in zip(lo, hi, strict=True)]
+    idx = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    d = np.linalg.norm(grid.centers(idx) - c, axis=1)
+    inside = d <= radius + grid.voxel
+    occupied = grid.states[idx[:, 0], idx[:, 1], idx[:, 2]] == OCCUPIED
+    blobs, _ = ndimage.label(
+        (inside & occupied).reshape(hi - lo), structure=np.ones((3, 3, 3), dtype=bool)
+    )
+    blobs = blobs.reshape(-1)
+    in_core = d <= core + np.sqrt(3) / 2 * grid.voxel
+    goal_blobs = np.unique(blobs[in_core & (blobs > 0)])
+    keep = inside & (~occupied | np.isin(blobs, goal_blobs))
+    return idx[keep]
+
+
 def _carved_clearance_mm(
     grid: OccupancyGrid,
     unknown: UnknownPolicy,
-    balls: list[tuple[Array, float]],
+    balls: Sequence[Carve],
     base_mm: NDArray[np.uint8],
 ) -> NDArray[np.uint8]:
-    """`base_mm` with the clearance recomputed as if every ball's voxels were free, within
-    `CARVE_REACH` of each ball: the soft segment's checks only ask whether a clearance is below
-    a few centimetres, so farther out the (smaller, hence conservative) base values are kept.
-    Each block's distance transform has that much margin again, so it is exact where pasted."""
+    """`base_mm` with the clearance recomputed as if every ball's voxels were free
+    (`carved_voxels`), within `CARVE_REACH` of each ball: the soft segment's checks only ask
+    whether a clearance is below a few centimetres, so farther out the (smaller, hence
+    conservative) base values are kept. Each block's distance transform has that much margin
+    again, so it is exact where pasted."""
     carved = grid.states.copy()
-    for centre, radius in balls:
-        c = np.asarray(centre, float)
-        lo, hi = _ball_block(grid, c, radius + grid.voxel, 0.0)
-        axes = [np.arange(a, b) for a, b in zip(lo, hi, strict=True)]
-        idx = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-        sel = idx[np.linalg.norm(grid.centers(idx) - c, axis=1) <= radius + grid.voxel]
+    for ball in balls:
+        sel = carved_voxels(grid, ball)
         carved[sel[:, 0], sel[:, 1], sel[:, 2]] = FREE
     out = base_mm.copy()
     shape = np.asarray(grid.shape)
     margin = CARVE_REACH
-    for centre, radius in balls:
+    for centre, radius, _ in map(ball_parts, balls):
         c = np.asarray(centre, float)
         in_lo, in_hi = _ball_block(grid, c, radius + grid.voxel, margin)
         out_lo, out_hi = _ball_block(grid, c, radius + grid.voxel, 2 * margin)
@@ -136,7 +174,7 @@ class FeasibilityChecker:
         unknown: UnknownPolicy = "occupied",
         rigid_spacing: float = 0.02,
         motion_margin: float = 0.0,
-        carve: list[tuple[Array, float]] | None = None,
+        carve: Sequence[Carve] | None = None,
         soft_unknown: UnknownPolicy | None = None,
         self_collision: bool = True,
     ) -> None:
@@ -154,7 +192,7 @@ class FeasibilityChecker:
         self._clearance = _clearance_mm(grid, unknown)
         soft_unknown = unknown if soft_unknown is None or rigid_only else soft_unknown
         self.unknown, self.soft_unknown = unknown, soft_unknown
-        self.carve = [(np.asarray(c, dtype=float), float(r)) for c, r in carve or []]
+        self.carve = [ball_parts(b) for b in carve or []]
         soft_base = (
             self._clearance if soft_unknown == unknown else _clearance_mm(grid, soft_unknown)
         )
@@ -399,6 +437,15 @@ class FeasibilityChecker:
         """(rigid hits (B,), soft hits (B,)) for configurations u (B, 9) rad/kPa."""
         rigid, soft, _, _ = self._run(u, -1)
         return rigid, soft
+
+    def with_tau(self, tau: int) -> FeasibilityChecker:
+        """This checker (its grid fields shared, nothing recomputed) allowing `tau` soft samples
+        in contact instead (0..its own tau)."""
+        if not 0 <= tau <= self.tau:
+            raise LimitError(f"tau must be in 0..{self.tau}, got {tau}")
+        other = copy.copy(self)
+        other.tau = int(tau)
+        return other
 
     def _verdict(
         self,

@@ -13,7 +13,7 @@ never reports them as collisions. "Blocked" is the same as for `FeasibilityCheck
 - for the rigid links, occupied voxels and, by the checker's `unknown` policy, unknown ones;
 - for the soft segment, occupied voxels and, by its `soft_unknown` policy, unknown ones, less
   the goal objects' carved balls (voxels whose centre lies within a ball's radius plus one
-  voxel, as the checker carves);
+  voxel, occupied ones only where joined to the goal's core: `checker.carved_voxels`);
 - beyond the grid's faces, as the checker reads its fields there. With `unknown` "occupied",
   the rigid links' field counts the outside as blocked, so a link capsule that is not wholly
   inside the grid's box touches it. That is an exact test, because the box is convex: both
@@ -46,6 +46,7 @@ inside, so a soft sample there may pass it and not this check.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import fcl
@@ -57,7 +58,7 @@ from hyreach.backbone import backbone_points, rigid_polyline
 from hyreach.occupancy import OCCUPIED, UNKNOWN, OccupancyGrid, UnknownPolicy
 from hyreach.se3 import Array
 from hyreach.self_collision import N_RIGID_CAPSULES, SelfCollision
-from workers.planning.checker import CheckMode, FeasibilityChecker
+from workers.planning.checker import Carve, CheckMode, FeasibilityChecker, carved_voxels
 
 TREE_DEPTH = 16  # octomap's
 KEY_OFFSET = 1 << (TREE_DEPTH - 1)  # the key of coordinate 0
@@ -196,7 +197,7 @@ class FclChecker:
         rigid_only: bool = False,
         unknown: UnknownPolicy = "occupied",
         soft_unknown: UnknownPolicy | None = None,
-        carve: list[tuple[Array, float]] | None = None,
+        carve: Sequence[Carve] | None = None,
         self_collision: bool = True,
         inflate: float = 0.0,
     ) -> None:
@@ -210,12 +211,10 @@ class FclChecker:
         if soft_unknown == "occupied":
             soft_blocked = soft_blocked | (grid.states == UNKNOWN)
         if carve:
-            centres = grid.centers(np.argwhere(np.ones(grid.shape, dtype=bool))).reshape(
-                (*grid.shape, 3)
-            )
-            for c, r in carve:
-                inside = np.linalg.norm(centres - np.asarray(c, float), axis=-1) <= r + grid.voxel
-                soft_blocked = soft_blocked & ~inside
+            soft_blocked = soft_blocked.copy()
+            for ball in carve:
+                sel = carved_voxels(grid, ball)
+                soft_blocked[sel[:, 0], sel[:, 1], sel[:, 2]] = False
         self.rigid_tree = _octree(grid, rigid_blocked)
         same = np.array_equal(rigid_blocked, soft_blocked)
         self.soft_tree = self.rigid_tree if same else _octree(grid, soft_blocked)

@@ -5,6 +5,7 @@ waypoints for the controller."""
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -16,7 +17,7 @@ from hyreach.backbone import tip_pose
 from hyreach.errors import LimitError
 from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
-from workers.planning.checker import FeasibilityChecker
+from workers.planning.checker import Carve, FeasibilityChecker
 from workers.planning.edges import path_cost
 from workers.planning.goal_search import goal_configurations
 from workers.planning.problem import GoalCandidate, Plan, PlannerSettings, PlanningError
@@ -31,15 +32,16 @@ MOTION_MARGIN = 0.004  # m: clearance added to every check so edges are safe bet
 
 def target_balls(
     candidates: list[GoalCandidate], margin: float = CARVE_MARGIN
-) -> list[tuple[Array, float]]:
-    """(centre, radius + `margin`) of the distinct goal objects the candidates name (m): the
-    balls the soft segment may touch freely (`PlannerSettings.carve_margin`)."""
+) -> list[tuple[Array, float, float]]:
+    """(centre, radius + `margin`, radius) of the distinct goal objects the candidates name
+    (m): the balls the soft segment may touch freely (`PlannerSettings.carve_margin`), the
+    goal's own radius their core (`workers.planning.checker`)."""
     balls: dict[tuple[float, ...], float] = {}
     for c in candidates:
         if c.target is not None:
             key = tuple(round(x, 4) for x in c.target)
             balls[key] = max(balls.get(key, 0.0), c.target_radius)
-    return [(np.asarray(k), r + margin) for k, r in balls.items()]
+    return [(np.asarray(k), r + margin, r) for k, r in balls.items()]
 
 
 def max_reach(arm: ArmDescription) -> float:
@@ -74,7 +76,7 @@ def make_checker(
     grid: OccupancyGrid,
     arm: ArmDescription,
     settings: PlannerSettings,
-    carve: list[tuple[Array, float]] | None = None,
+    carve: Sequence[Carve] | None = None,
 ) -> FeasibilityChecker:
     """The checker a method plans with: ours (whole backbone, soft <= tau), no-shape (end
     effector only) or rigid-only (every link strict)."""
@@ -133,18 +135,23 @@ def _search(
     start: Array,
     goals: Array,
     deadline: float,
-) -> SearchResult:
-    """RRT* to the goal configurations (G, 9), those whose soft segment touches nothing first:
-    a touch the planner allows (tau) still deflects the real segment, so its tip ends off the
-    plan. When some goals touch and some do not, the untouched ones get half the time left; on
-    failure the search runs again to all of them."""
+) -> tuple[SearchResult, FeasibilityChecker]:
+    """RRT* to the goal configurations (G, 9), first (with half the time and iterations) to
+    those whose soft segment touches nothing, on a way where it touches nothing either: a
+    touch the planner allows (tau) still deflects the real segment, so its tip ends off the
+    plan (among the simulated scenes' rigid leaves and boards it is pushed aside, not the
+    leaf). On failure, or when every goal touches, the search runs again to all of them with
+    tau. Returns the result and the checker it holds for (the shortcut keeps to it)."""
     clear = checker.counts(goals)[1] == 0
-    if clear.any() and not clear.all():
+    if clear.any() and checker.tau > 0:
+        strict = checker.with_tau(0)
         half = time.perf_counter() + (deadline - time.perf_counter()) / 2
-        first = RRTStar(checker, s, lower, upper, w).search(start, goals[clear], half)
+        s_half = s.model_copy(update={"max_iterations": max(1, s.max_iterations // 2)})
+        first = RRTStar(strict, s_half, lower, upper, w).search(start, goals[clear], half)
         if first.path is not None:
-            return replace(first, goal_index=int(np.flatnonzero(clear)[first.goal_index]))
-    return RRTStar(checker, s, lower, upper, w).search(start, goals, deadline)
+            goal = int(np.flatnonzero(clear)[first.goal_index])
+            return replace(first, goal_index=goal), strict
+    return RRTStar(checker, s, lower, upper, w).search(start, goals, deadline), checker
 
 
 def plan_path(
@@ -180,7 +187,7 @@ def plan_path(
         )
     goals, owner = goal_configurations(checker, arm, start, candidates, lower, upper, s, rng)
     t_ik = time.perf_counter()
-    result = _search(checker, s, lower, upper, w, start, goals, deadline)
+    result, held = _search(checker, s, lower, upper, w, start, goals, deadline)
     t_search = time.perf_counter()
     if result.path is None:
         raise PlanningError(
@@ -189,7 +196,7 @@ def plan_path(
             f"{result.iterations} iterations ({result.nodes} nodes)",
         )
     raw_cost = path_cost(result.path, w)
-    short = shortcut(result.path, checker, w, s.edge_resolution, s.shortcut_rounds, rng)
+    short = shortcut(result.path, held, w, s.edge_resolution, s.shortcut_rounds, rng)
     t_short = time.perf_counter()
     waypoints = densify(short, w, WAYPOINT_STEP)
     # between an edge's checked configurations the certificate guarantees the needs without

@@ -12,10 +12,10 @@ from hyreach.backbone import rigid_polyline
 from hyreach.scene.schema import Box
 from hyreach.wire import WireError, pack
 from sim_backend.ground_truth_grid import voxelise
-from workers.control.executor import Executor
+from workers.control.executor import Executor, ExecutorConfig
 from workers.control.motion_guard import GuardSpec, MotionGuard
 from workers.control.policy import Pose2ActPolicy
-from workers.control.safety import SafeCommand
+from workers.control.safety import RateLimits, SafeCommand
 from workers.control.worker import ControlService
 
 HOME = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0.0, 0.0, 0.0, 0.0])
@@ -71,3 +71,18 @@ def test_a_guard_without_its_grid_is_a_clear_error():
     )
     with pytest.raises(WireError, match="grid_states"):
         svc.execute(msg)
+
+
+def test_a_refused_move_is_tried_shorter_before_it_is_given_up(arm):
+    """Towards the block the whole move (1 rad of the base joint) is refused; a quarter of it
+    stops short of the block (which begins 0.3-0.4 rad out) and is sent instead
+    (`Executor.guarded_toward`); a move refused at every share is refused."""
+    guard = guard_with_block()
+    cfg = ExecutorConfig(rate=RateLimits(max_joint_step=2.0))
+    ex = Executor(arm, Pose2ActPolicy.load(), cfg, guard=guard)
+    far = HOME + np.r_[1.0, np.zeros(8)]
+    assert not guard.clear(HOME, far) and not guard.clear(HOME, HOME + 0.5 * (far - HOME))
+    cmd = ex.guarded_toward(far, HOME, ex.plan_filter)
+    assert not cmd.refused
+    np.testing.assert_allclose(cmd.applied, HOME + 0.25 * (far - HOME))
+    assert ex.guarded_toward(HOME + np.r_[2.0, np.zeros(8)], HOME, ex.plan_filter).refused

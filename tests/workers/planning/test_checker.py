@@ -232,3 +232,38 @@ def test_certified_edges_keep_the_arm_apart_all_along():
     assert 0 < ok.mean() < 1
     along = [checker.check(a[e] + t * (b[e] - a[e]), margin=False) for e in np.flatnonzero(~ok)]
     assert any(r.self_collides.any() for r in along)  # some edges were refused for it
+
+
+def _board_and_ball(gap_m: float, ball_r: float = 0.03):
+    """A board of one voxel (x 0..0.01 m) and a ball of radius `ball_r` m whose surface lies
+    `gap_m` behind it, in a 1 cm grid: (grid, ball centre, board mask, ball mask)."""
+    grid = OccupancyGrid(
+        np.full((30, 30, 30), FREE, np.uint8), np.array([-0.1, -0.15, -0.15]), 0.01
+    )
+    centres = grid.centers(np.argwhere(np.ones(grid.shape, bool))).reshape(30, 30, 30, 3)
+    c = np.array([0.01 + gap_m + ball_r, 0.0, 0.0])
+    board = np.abs(centres[..., 0] - 0.005) < 0.004
+    ball = np.linalg.norm(centres - c, axis=-1) <= ball_r
+    grid.states[board | ball] = OCCUPIED
+    return grid, c, board, ball
+
+
+def test_carving_frees_the_goal_but_not_a_board_near_it():
+    """The goal 1 cm behind a thin board, its radius underestimated by 1 cm: the carve ball
+    (radius + 2 cm margin) reaches into the board, yet only the goal's own voxels are freed,
+    all of them (those outside the underestimated radius too)."""
+    from workers.planning.checker import carved_voxels
+
+    grid, c, board, ball = _board_and_ball(0.01)
+    sel = carved_voxels(grid, (c, 0.02 + 0.02, 0.02))
+    freed = np.zeros(grid.shape, bool)
+    freed[tuple(sel.T)] = True
+    d_board = np.linalg.norm(grid.centers(np.argwhere(board)) - c, axis=1)
+    assert (d_board <= 0.04 + 0.01).any()  # the ball does reach into the board
+    assert not (freed & board).any()
+    assert (freed | ~ball).all()  # every goal voxel freed
+    # a (centre, radius) ball keeps the old meaning: everything within the radius + a voxel
+    sel2 = carved_voxels(grid, (c, 0.04))
+    freed2 = np.zeros(grid.shape, bool)
+    freed2[tuple(sel2.T)] = True
+    assert (freed2 & board).any()

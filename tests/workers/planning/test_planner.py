@@ -165,3 +165,30 @@ def test_methods_differ_as_the_paper_describes(scene_grids, home):
     ours = FeasibilityChecker(grid, DEFAULT_ARM, tau=5, carve=target_balls(cands))
     assert not ours.feasible(blind.waypoints).all()
     assert path_cost(blind.waypoints, metric_weights(DEFAULT_ARM, PlannerSettings())) > 0
+
+
+def test_a_path_that_touches_nothing_is_preferred_when_one_exists(scene_grids, home):
+    """Clutter, seed 0: for a goal with a configuration whose soft segment touches nothing,
+    the plan's soft segment touches nothing all the way (tau would allow 6 samples), and the
+    path holds under the strict checker (tau 0) all along."""
+    inst, grid = scene_grids["clutter"]
+    s = PlannerSettings(seed=1, time_budget=5.0)
+    strict_plans = 0
+    for goal in inst.goals:
+        cands = free_candidates(grid, goal)
+        try:
+            plan = plan_path(grid, DEFAULT_ARM, home, cands, s)
+        except PlanningError:
+            continue
+        checker = FeasibilityChecker(
+            grid, DEFAULT_ARM, tau=s.tau, mode=s.soft_contact, carve=target_balls(cands)
+        )
+        if checker.counts(plan.waypoints[-1:])[1][0] > 0:
+            continue  # it ends touching: no clear goal was reached
+        strict = checker.with_tau(0)
+        w = metric_weights(DEFAULT_ARM, s)
+        wp = plan.waypoints
+        assert edges_feasible(strict, wp[:-1], wp[1:], w, s.edge_resolution / 4).all()
+        assert (plan.soft_hits == 0).all()
+        strict_plans += 1
+    assert strict_plans >= 1

@@ -1,0 +1,99 @@
+"""CORRECTING: one more approach after a final check that refused DONE, from what the robot
+learned at the end of the reach.
+
+Two things a refusal can show (`server.orchestrator.verify`), each from sensed data only:
+
+- the goal's centre, as the tip camera located it from the end pose (a round goal's silhouette
+  from view B or F), lies more than `RELOCATE_M` from where perception's multi-view location
+  put it: close up, the goal fills the view, while from the exploration views it was a few
+  pixels, partly hidden by what lies in front of it (a hole's rim, leaves). The goal is moved
+  there and approached again from the arm's configuration now, its candidates drawn in the
+  grid facing the tip (`hyreach.approach.approach_candidates`);
+- the sensed tip ended more than `SUCCESS_TOLERANCE_M` from the plan's end (a touch deflected
+  the soft segment): the same goal is planned to again from where the arm is.
+
+The new plan is executed with the same guard and guarded approach, and the final check runs
+again; the reach ends with that verdict. Nothing here reads the simulator's truth."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hyreach.approach import approach_candidates
+from hyreach.occupancy import OccupancyGrid
+from hyreach.se3 import Array
+from server.orchestrator.verify import SUCCESS_TOLERANCE_M, Verdict, round_goal
+from workers.perception.goal import NEAR_STANDOFF, TOUCH_STANDOFF
+from workers.perception.messages import DetectionReply
+
+RELOCATE_M = 0.01  # m: a sighted centre this far from the perceived one moves the goal
+MAX_RELOCATE_M = 0.08  # m: farther than this the sighting is of something else; not used
+CANDIDATES = 4  # per stand-off set, as perception's detect replies
+
+
+@dataclass(frozen=True)
+class Correction:
+    """The detection to plan to again and why (`why`: for the `correcting` event)."""
+
+    detection: DetectionReply
+    why: str
+    moved_m: float = 0.0  # how far the goal's centre moved (m)
+
+
+def correction(
+    verdict: Verdict,
+    detection: DetectionReply,
+    p_tip: Array,
+    tip_error_m: float,
+    grid: OccupancyGrid,
+    goal_text: str,
+) -> Correction | None:
+    """What to approach again after the refused `verdict` for the perceived `detection`,
+    with the sensed end tip at `p_tip` (3,) m, `tip_error_m` from the plan's end; None when
+    nothing sensed says where to go better (or the refusal was not about where the tip is)."""
+    target = detection.target
+    if verdict.reached or target is None:
+        return None
+    centre = verdict.evidence.get("centre_m")
+    located = verdict.evidence.get("located_from") in ("backed_off", "final")
+    p_tip = np.asarray(p_tip, float)
+    if centre is not None and located and round_goal(goal_text):
+        c = np.asarray(centre, float)
+        moved = float(np.linalg.norm(c - np.asarray(target.position, float)))
+        if RELOCATE_M < moved <= MAX_RELOCATE_M:
+            # the goal's own reconstructed points move with it (a round goal: its sphere)
+            shift = c - np.asarray(target.position, float)
+            surface = (
+                tuple(
+                    (float(x), float(y), float(z)) for x, y, z in np.asarray(target.surface) + shift
+                )
+                if target.surface
+                else ()
+            )
+            moved_target = target.model_copy(
+                update={"position": (float(c[0]), float(c[1]), float(c[2])), "surface": surface}
+            )
+            near = approach_candidates(
+                grid, c, target.radius, p_tip, CANDIDATES, standoff=NEAR_STANDOFF
+            )
+            touch = approach_candidates(
+                grid, c, target.radius, p_tip, CANDIDATES, standoff=TOUCH_STANDOFF
+            )
+            if near or touch:
+                again = detection.model_copy(
+                    update={"target": moved_target, "candidates": near, "touch": touch}
+                )
+                why = (
+                    f"the tip camera located the goal {100 * moved:.1f} cm from where the "
+                    "exploration views put it"
+                )
+                return Correction(again, why, moved)
+    if tip_error_m > SUCCESS_TOLERANCE_M and (detection.candidates or detection.touch):
+        why = f"the tip ended {100 * tip_error_m:.1f} cm from the plan's end"
+        return Correction(detection, why)
+    return None
+
+
+__all__ = ["MAX_RELOCATE_M", "RELOCATE_M", "Correction", "correction"]
