@@ -14,9 +14,11 @@ CLOSE_RANGE_M = 0.01  # m: a camera this close to the goal's surface sees it whe
 
 
 class ContactTally(BaseModel):
-    """Arm-scene contacts observed while the arm moved, since the last reset. One motion is
-    one `actuate` call (its settle steps are sampled); a contact is penetration or touching
-    (PyBullet contact distance <= 0) between an arm link and a scene object."""
+    """Contacts observed while the arm moved, since the last reset. One motion is one
+    `actuate` call (its settle steps are sampled); a contact is penetration or touching
+    (PyBullet contact distance <= 0) between an arm link and a scene object, or, for the
+    `self_*` counts, between two of the arm's own links that only a self-collision brings
+    together (`sim_backend.pybullet.contact_tally.SelfPairs` says which pairs count)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -29,6 +31,11 @@ class ContactTally(BaseModel):
     max_soft_links: int = Field(0, ge=0, description="most soft links in contact at once")
     rigid_objects: tuple[str, ...] = ()
     soft_objects: tuple[str, ...] = ()
+    self_motions: int = Field(0, ge=0, description="motions in which the arm touched itself")
+    self_samples: int = Field(0, ge=0, description="samples with a self-contact")
+    self_pairs: tuple[str, ...] = Field(
+        (), description='the link pairs seen touching ("link_3-soft_7")'
+    )
 
 
 class TruthSnapshot(BaseModel):
@@ -52,6 +59,7 @@ class TruthSnapshot(BaseModel):
     tip_contact: bool = Field(description="the tip link touches the goal (within 2 mm)")
     rigid_now: tuple[str, ...] = Field((), description="objects rigid links touch right now")
     soft_now: tuple[str, ...] = Field((), description="objects soft links touch right now")
+    self_now: tuple[str, ...] = Field((), description="own link pairs touching right now")
     tally: ContactTally = Field(default_factory=ContactTally)
 
     @property

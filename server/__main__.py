@@ -1,5 +1,6 @@
 """`python -m server [--host H] [--port P]`: the gateway under uvicorn (`server_config`: a
-half-sent request is dropped), settings from the environment (HYREACH_API_KEY is required)."""
+half-sent request is dropped), settings from the environment (HYREACH_API_KEY is required).
+Logs: JSON lines (`workers.runtime.logs`), to `$HYREACH_LOG_DIR/gateway.jsonl` when set."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import uvicorn
 from server.app import create_app
 from server.limits import server_config
 from server.settings import GatewaySettings
+from workers.runtime.logs import configure_logging
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -18,6 +20,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
     args = p.parse_args(argv)
+    configure_logging("gateway")
     settings = GatewaySettings()
     server = uvicorn.Server(server_config(create_app(settings), settings, args.host, args.port))
     server.run()

@@ -30,6 +30,7 @@ from server.routes import arms, events, health, reach
 from server.schemas import ErrorBody
 from server.settings import GatewaySettings
 from server.store import JobStore
+from workers.runtime import logs
 from workers.runtime.session import ZenohSettings, open_session
 
 log = logging.getLogger(__name__)
@@ -58,9 +59,11 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         if n:
             log.warning("%d job(s) left running by a previous gateway are now FAILED", n)
         app.state.gateway = Gateway(cfg, store, bus, fleet, manager, metrics)
+        logs.event(log, "gateway.up", gateway_id=manager.gateway_id, recovered=n)
         try:
             yield
         finally:
+            logs.event(log, "gateway.down", gateway_id=manager.gateway_id)
             await manager.shutdown()
             fleet.close()
             session.close()

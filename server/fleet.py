@@ -1,11 +1,16 @@
 """The workers the gateway can reach: live ids by kind from zenoh liveliness, and calls to
 them that run off the event loop, race the callee's liveliness (a worker whose token drops is
-given up at once, not after its timeout) and fail over to another live worker of the kind."""
+given up at once, not after its timeout) and fail over to another live worker of the kind.
+Every call is logged (`worker.call`, then `worker.call.done`, `.failed` or `.failover`, with
+its duration) and carries the caller's log context to the worker (`workers.runtime.logs`)."""
 
 from __future__ import annotations
 
 import asyncio
+import contextvars
+import functools
 import itertools
+import logging
 import threading
 import time
 from collections import defaultdict
@@ -16,9 +21,11 @@ from typing import Any, TypeVar
 import zenoh
 
 from hyreach.wire import WireError, unpack
+from workers.runtime import logs
 from workers.runtime.client import RemoteError, WorkerUnavailableError
 from workers.runtime.node import verb_key
 
+log = logging.getLogger(__name__)
 T = TypeVar("T")
 TOKENS = "hyreach/workers/**"
 NEEDED = ("perception", "planning", "control", "arm")  # the worker kinds every reach calls
@@ -53,6 +60,8 @@ class Fleet:
             else:
                 self._alive[kind].add(wid)
                 watchers = []
+        gone = sample.kind == zenoh.SampleKind.DELETE
+        logs.event(log, "worker.left" if gone else "worker.joined", worker=f"{kind}/{wid}")
         for w in watchers:
             w()
 
@@ -76,8 +85,9 @@ class Fleet:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
     async def run_watched(self, kind: str, wid: str, fn: Callable[..., T], *args: object) -> T:
-        """Run the blocking `fn(*args)` in the pool; raise `WorkerLostError` as soon as worker
-        `wid` of `kind` loses its liveliness token (the thread is left to time out)."""
+        """Run the blocking `fn(*args)` in the pool (in the caller's context, so its log
+        context goes along); raise `WorkerLostError` as soon as worker `wid` of `kind` loses
+        its liveliness token (the thread is left to time out)."""
         loop = asyncio.get_running_loop()
         lost = asyncio.Event()
 
@@ -90,7 +100,8 @@ class Fleet:
         try:
             if gone:
                 raise WorkerLostError(f"{kind} worker {wid} is not live")
-            work = loop.run_in_executor(self.pool, lambda: fn(*args))
+            run = functools.partial(contextvars.copy_context().run, fn, *args)
+            work = loop.run_in_executor(self.pool, run)
             waiter: asyncio.Future[Any] = asyncio.ensure_future(lost.wait())
             futures: set[asyncio.Future[Any]] = {work, waiter}
             try:
@@ -108,7 +119,8 @@ class Fleet:
                     del self._watchers[(kind, wid)]
 
     def _get(self, key: str, payload: bytes, timeout: float) -> bytes | None:
-        for reply in self.session.get(key, payload=payload, timeout=timeout):
+        carried = logs.attachment()
+        for reply in self.session.get(key, payload=payload, timeout=timeout, attachment=carried):
             if reply.ok is not None:
                 return reply.ok.payload.to_bytes()
         return None
@@ -136,9 +148,14 @@ class Fleet:
                     if tried
                     else f"no live {kind} worker"
                 )
+                logs.event(
+                    log, "worker.call.unavailable", logging.WARNING, kind=kind, verb=verb, why=what
+                )
                 raise WorkerUnavailableError(f"{what} ({verb}); none left of that kind")
             wid = ids[next(self._rr) % len(ids)]
             tried.append(wid)
+            who = f"{kind}/{wid}"
+            logs.event(log, "worker.call", worker=who, verb=verb, timeout_s=timeout)
             t0 = time.monotonic()
             try:
                 data = await self.run_watched(
@@ -154,13 +171,35 @@ class Fleet:
                 )
             except WorkerLostError as exc:
                 data, why = None, str(exc)
+            spent = round(time.monotonic() - t0, 4)
             if data is not None:
                 try:
                     got, body, _ = unpack(data)
                 except WireError:
-                    return wid, data
+                    got, body = "", {}
                 if got == "error":
-                    raise RemoteError(str(body.get("code")), str(body.get("message")))
+                    code, message = str(body.get("code")), str(body.get("message"))
+                    logs.event(
+                        log,
+                        "worker.call.failed",
+                        logging.WARNING,
+                        worker=who,
+                        verb=verb,
+                        duration_s=spent,
+                        error=code,
+                        why=message,
+                    )
+                    raise RemoteError(code, message)
+                logs.event(log, "worker.call.done", worker=who, verb=verb, duration_s=spent)
                 return wid, data
+            logs.event(
+                log,
+                "worker.call.failover",
+                logging.WARNING,
+                worker=who,
+                verb=verb,
+                duration_s=spent,
+                why=why,
+            )
             if on_failover is not None:
                 on_failover(kind, wid, why)

@@ -146,4 +146,5 @@ def server_config(
         timeout_keep_alive=KEEP_ALIVE_S,
         ws_ping_interval=settings.ws_ping_s,
         log_level="warning",
+        log_config=None,  # uvicorn's lines go through the process's logging (JSON lines)
     )

@@ -56,6 +56,14 @@ class ReachOptions(BaseModel):
     views: Int = Field(16, ge=1, le=24, description="initial exploration viewpoints")
     extra_views: Int = Field(6, ge=1, le=24, description="next-best views per extra round")
     explore_rounds: Int = Field(2, ge=0, le=5, description="extra rounds when not found")
+    correction_rounds: Int = Field(
+        1,
+        ge=0,
+        le=3,
+        description="after a final check that refused DONE: approaches again from where the "
+        "arm is, to the goal where the tip camera located it (or to the same goal when the tip "
+        "ended off the plan's end), each followed by the final check again",
+    )
     look_rounds: Int = Field(
         2,
         ge=0,
@@ -184,6 +192,8 @@ EventType = Literal[
     "plan",
     "plan_failed",
     "look_again",
+    "correcting",
+    "correction_failed",
     "waypoint",
     "execution",
     "final_check",

@@ -19,7 +19,7 @@ class StageTimeouts(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    viewpoints: float = Field(30.0, gt=0)
+    viewpoints: float = Field(120.0, gt=0, description="next-best views on a busy machine")
     reconstruct: float = Field(180.0, gt=0)
     detect: float = Field(60.0, gt=0)
     plan_margin: float = Field(20.0, gt=0, description="added to the planner's time budget")
@@ -33,7 +33,11 @@ class GatewaySettings(BaseSettings):
     """Everything the gateway needs; see the module docstring for the environment names."""
 
     model_config = SettingsConfigDict(
-        env_prefix="HYREACH_", env_nested_delimiter="__", frozen=True, extra="ignore"
+        env_prefix="HYREACH_",
+        env_nested_delimiter="__",
+        frozen=True,
+        extra="ignore",
+        hide_input_in_errors=True,  # errors never show the API key or the zenoh password
     )
 
     api_key: SecretStr = Field(min_length=8, description="required on every route but health")

@@ -1,12 +1,18 @@
 """The embedded deployment: a zenoh hub, the gateway (uvicorn) and workers, each its own
 process, peers on loopback. `Stack` starts them, waits until the gateway sees every worker,
 supervises them (`check`: a dead child is reported and restarted, a bounded number of times)
-and stops them all (SIGINT, then SIGKILL after a grace period)."""
+and stops them all (SIGINT, then SIGKILL after a grace period).
+
+Logs: each child's stdout and stderr go to `<log_dir>/<name>.log`, its JSON lines
+(`workers.runtime.logs`) to `<log_dir>/<name>.jsonl` (children get `HYREACH_LOG_DIR`); both
+start empty with the stack and a restarted child appends. The supervisor's own events
+(`child.started`, `child.exited`, `stack.ready`, `stack.stopped`) are logged too."""
 
 from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -20,7 +26,9 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field
 
 from hyreach.errors import HyReachError
+from workers.runtime import logs
 
+log = logging.getLogger(__name__)
 KINDS = ("perception", "planning", "control", "arm")
 
 
@@ -109,15 +117,17 @@ class Stack:
                 stdout=out,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
-                env={**os.environ, **env},
+                env={**os.environ, logs.LOG_DIR_ENV: str(self.spec.log_dir.resolve()), **env},
                 start_new_session=True,  # Ctrl-C reaches the supervisor, which stops each child
             )
 
     def _spawn(self, name: str, args: list[str], env: dict[str, str] | None = None) -> Process:
         self.spec.log_dir.mkdir(parents=True, exist_ok=True)
-        log = self.spec.log_dir / f"{name}.log"
-        p = Process(name, self._popen(log, args, env or {}, "wb"), log, args, env or {})
+        log_file = self.spec.log_dir / f"{name}.log"
+        (self.spec.log_dir / f"{name}.jsonl").unlink(missing_ok=True)  # the child appends
+        p = Process(name, self._popen(log_file, args, env or {}, "wb"), log_file, args, env or {})
         self.procs.append(p)
+        logs.event(log, "child.started", child=name, child_pid=p.popen.pid)
         return p
 
     def check(self) -> None:
@@ -133,13 +143,25 @@ class Stack:
             p.deaths = [t for t in p.deaths if now - t < s.restart_window_s] + [now]
             n = len(p.deaths)
             what = f"{p.name} (pid {p.popen.pid}) exited with {describe_exit(code)}"
-            if n > s.max_restarts:
+            gives_up = n > s.max_restarts
+            logs.event(
+                log,
+                "child.exited",
+                logging.ERROR if gives_up else logging.WARNING,
+                child=p.name,
+                child_pid=p.popen.pid,
+                code=code,
+                deaths=n,
+                restart=not gives_up,
+            )
+            if gives_up:
                 self.notify(f"{what}; giving up")
                 raise StackError(
                     f"{p.name} exited {n} times within {s.restart_window_s:.0f} s (last with "
                     f"{describe_exit(code)}; at most {s.max_restarts} restarts); see {p.log}"
                 )
             p.popen = self._popen(p.log, p.args, p.env, "ab")  # the log keeps the crash
+            logs.event(log, "child.started", child=p.name, child_pid=p.popen.pid, restart=n)
             self.notify(
                 f"{what}; restarted as pid {p.popen.pid} "
                 f"({n}/{s.max_restarts} within {s.restart_window_s:.0f} s)"
@@ -214,6 +236,7 @@ class Stack:
                     live = json.loads(r.read())["workers"]
                 missing = {k: n for k, n in self.expected().items() if len(live.get(k, [])) < n}
                 if not missing:
+                    logs.event(log, "stack.ready", workers=live, url=self.spec.url)
                     return dict(live)
             except OSError:
                 pass
@@ -237,6 +260,7 @@ class Stack:
             except subprocess.TimeoutExpired:
                 p.popen.kill()
                 p.popen.wait(5)
+        logs.event(log, "stack.stopped", children=[p.name for p in order])
         self.procs.clear()
 
     def __enter__(self) -> Stack:

@@ -120,6 +120,8 @@ def run_img2act_trial(spec: TrialSpec, out: Path, pattern: str) -> TrialRecord:
         init_delta_cm=round(100 * init.surface_distance_m, 3),
         rigid_contacts=end.tally.rigid_motions,
         soft_contacts=end.tally.soft_motions,
+        self_contacts=end.tally.self_motions,
+        self_pairs=list(end.tally.self_pairs),
         visible_pixels=end.visible_pixels,
         timings_s={
             "goal_image": round(t_goal, 3),

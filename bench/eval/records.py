@@ -46,6 +46,11 @@ class TrialRecord(BaseModel):
     soft_contacts: int | None = None
     rigid_contacts_exec: int | None = Field(None, description="of those, during EXECUTING")
     soft_contacts_exec: int | None = None
+    self_contacts: int | None = Field(None, description="truth: motions with self-contact")
+    self_contacts_exec: int | None = Field(None, description="of those, during EXECUTING")
+    self_pairs: list[str] = Field(
+        default_factory=list, description='own link pairs seen touching ("link_3-soft_7")'
+    )
     max_soft_links: int | None = Field(None, description="most soft links in contact at once")
     rigid_objects: list[str] = Field(default_factory=list, description="touched by rigid links")
     soft_objects: list[str] = Field(default_factory=list)

@@ -98,9 +98,12 @@ def record_from_events(
     if end.get("available"):
         contacts = {k: end.get(k) for k in ("max_soft_links", "rigid_objects", "soft_objects")}
         contacts["visible_pixels"] = end.get("visible_pixels")
+        # self-contact: in the score events of gateways since issue 18 (absent before)
+        contacts |= {k: end[k] for k in ("self_contacts", "self_pairs") if k in end}
         if before is not None:
-            for k in ("rigid_contacts", "soft_contacts"):
-                contacts[f"{k}_exec"] = int(end[k]) - int(before[k])
+            for k in ("rigid_contacts", "soft_contacts", "self_contacts"):
+                if k in end and k in before:
+                    contacts[f"{k}_exec"] = int(end[k]) - int(before[k])
     err = res.get("tip_error_m")
     return TrialRecord.for_spec(
         spec,

@@ -175,6 +175,42 @@ def table_iii(c: Cells) -> tuple[str, dict[str, Any]]:
     return _md(header, rows), data
 
 
+def table_self(c: Cells) -> tuple[str, dict[str, Any]]:
+    """Self-contact (simulator truth: two of the arm's own links that only a self-collision
+    brings together) per method and scene: the trials with any, over the reach and over
+    EXECUTING, the motions with one summed, and the link pairs seen; a total row last."""
+    rows, data = [], {}
+    every: list[TrialRecord] = []
+
+    def row(name: list[str], rs: list[TrialRecord]) -> dict[str, Any]:
+        rs = [r for r in rs if r.self_contacts is not None]
+        ex = [r for r in rs if r.self_contacts_exec is not None]
+        any_ = wilson(sum((r.self_contacts or 0) > 0 for r in rs), len(rs))
+        any_ex = wilson(sum((r.self_contacts_exec or 0) > 0 for r in ex), len(ex))
+        motions = sum(r.self_contacts or 0 for r in rs)
+        pairs = sorted({p for r in rs for p in r.self_pairs})
+        rows.append(
+            [*name, f"{fmt_rate(any_)} / {fmt_rate(any_ex)}", str(motions), ", ".join(pairs) or "-"]
+        )
+        return {
+            "trials_with_self_contact": _rate_json(any_),
+            "trials_with_self_contact_executing": _rate_json(any_ex),
+            "self_contact_motions": motions,
+            "pairs": pairs,
+        }
+
+    for m in c.methods:
+        for s in c.scenes:
+            rs = c.scored(c.get(m, s, None))
+            if rs:
+                data[f"{m}/{s}"] = row([m, s], rs)
+                every += rs
+    data["total"] = row(["all", "all"], every)
+    header = ["method", "scene", "trials with self-contact (reach / execution)",
+              "self-contact motions", "link pairs"]  # fmt: skip
+    return _md(header, rows), data
+
+
 def table_iv(c: Cells) -> tuple[str, dict[str, Any]]:
     rows, data = [], {}
     bins = _order({tau_bin(r.tau) for r in c.records if r.method == "ours"}, ("0", "4-6", "10-15"))
@@ -301,6 +337,7 @@ def all_tables(records: list[TrialRecord], ablation: Path) -> tuple[str, dict[st
         ("II", "Table II: Trans. Err (cm, mean +- std, n) / Init. Delta (cm, mean)", table_ii),
         ("III", "Table III: No-Shape vs ours", table_iii),
         ("IV", "Table IV: ours by tau (SR@2cm / SR@Touch)", table_iv),
+        ("self", "Self-contacts over every scored trial (simulator truth)", table_self),
         ("times", "Stage times (s, mean +- std)", table_times),
         ("agreement", "DONE against the truth score (SR@2cm)", table_agreement),
         ("outcomes", "Outcomes by class", table_failures),

@@ -3,7 +3,8 @@ simulated arm, each its own process, peers on loopback); Ctrl-C stops it cleanly
 supervises its children: a dead one is reported and restarted, at most `--max-restarts` times
 within `--restart-window` s, after which the whole stack stops and exits non-zero with the
 reason. With `--reach TEXT` it runs that reach once everything is up, prints the result and
-stops."""
+stops. Logs: `<--logs>/<process>.log` (output) and `<process>.jsonl` (JSON lines, every
+process's events; `serve.jsonl` the supervisor's)."""
 
 from __future__ import annotations
 
@@ -63,6 +64,7 @@ def _reach_in_thread(
 
 def cmd_serve(args: argparse.Namespace) -> int:
     from server.stack import Stack, StackSpec
+    from workers.runtime.logs import configure_logging
 
     scene = args.scene or "clutter"
     key = args.api_key or os.environ.get("HYREACH_API_KEY") or secrets.token_urlsafe(24)
@@ -81,6 +83,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
         max_restarts=args.max_restarts,
         restart_window_s=args.restart_window,
     )
+    # the supervisor's own events; its stderr keeps only the one-line reports
+    (spec.log_dir / "serve.jsonl").unlink(missing_ok=True)  # every log starts with the stack
+    configure_logging("serve", log_file=spec.log_dir / "serve.jsonl", console=False)
     stack = Stack(spec)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):

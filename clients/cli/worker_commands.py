@@ -1,9 +1,12 @@
-"""`hyreach worker KIND` and `hyreach zenoh-hub`: run HyReach processes on zenoh."""
+"""`hyreach worker KIND` and `hyreach zenoh-hub`: run HyReach processes on zenoh. Each logs
+JSON lines (`workers.runtime.logs`): to `$HYREACH_LOG_DIR/<kind>-<id>.jsonl` (the hub:
+`hub.jsonl`) when that is set, else to stderr."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import signal
 import socket
 import threading
@@ -13,12 +16,12 @@ from typing import Any
 
 def _settings(args: argparse.Namespace) -> Any:
     """Zenoh settings from the flags; listening: `--listen`, else `HYREACH_ZENOH__LISTEN`, else
-    127.0.0.1 only."""
-    from workers.runtime.session import ZenohSettings, listen_from_env
+    127.0.0.1 only; credentials from the environment (`HYREACH_ZENOH__USER`, ...)."""
+    from workers.runtime.session import ZenohSettings, auth_from_env, listen_from_env
 
     connect = tuple(args.connect) if args.connect else ZenohSettings().connect
     listen = tuple(args.listen) if args.listen else listen_from_env()
-    return ZenohSettings(mode=args.mode, connect=connect, listen=listen)
+    return ZenohSettings(mode=args.mode, connect=connect, listen=listen, **auth_from_env())
 
 
 def _wait_for_signal() -> None:
@@ -42,13 +45,15 @@ def _backend_config(args: argparse.Namespace) -> Any:
 
 
 def cmd_worker(args: argparse.Namespace) -> int:
+    from workers.runtime.logs import configure_logging
     from workers.runtime.session import open_session
 
     backend_config = _backend_config(args) if args.kind == "arm" else args.backend
     if args.expose_truth and args.kind != "arm":
         raise SystemExit("--expose-truth is an arm option")
-    session = open_session(_settings(args))
     worker_id = args.id or f"{socket.gethostname()}-{args.kind}"
+    configure_logging(args.kind, worker_id)
+    session = open_session(_settings(args))
     backend = None
     if args.kind == "planning":
         from workers.planning.worker import serve
@@ -90,14 +95,19 @@ def cmd_worker(args: argparse.Namespace) -> int:
 
 
 def cmd_hub(args: argparse.Namespace) -> int:
+    from workers.runtime import logs
     from workers.runtime.session import hub_settings, open_session
 
+    logs.configure_logging("hub")
+    log = logging.getLogger("hyreach.hub")
     session = open_session(hub_settings(args.listen))
+    logs.event(log, "hub.up", listen=args.listen)
     print(json.dumps({"zenoh_hub": args.listen}), flush=True)
     try:
         _wait_for_signal()
     finally:
         session.close()
+        logs.event(log, "hub.down", listen=args.listen)
     return 0
 
 

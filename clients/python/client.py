@@ -13,7 +13,7 @@ from typing import Any
 
 import httpx
 import websockets
-from websockets.exceptions import ConnectionClosed, InvalidStatus
+from websockets.exceptions import ConnectionClosed, InvalidMessage, InvalidStatus
 
 from hyreach.errors import HyReachError
 from server.schemas import JobPage, ReachEvent, ReachJob, ReachOptions, ReachRequest, StopReply
@@ -148,8 +148,9 @@ class HyReachClient:
         self, job_id: str, after: int = 0, deadline: float = EVENTS_DEADLINE_S
     ) -> Iterator[ReachEvent]:
         """The job's events after `after`, live, until its final event; nothing more (and no
-        wait) when the job has already ended with no event after `after`. A dropped stream or
-        an unreachable gateway (restarting, say) is retried from the last event seen, waiting
+        wait) when the job has already ended with no event after `after`. A dropped stream, an
+        unreachable gateway (restarting, say) or a handshake cut short (a gateway killed or
+        coming up while it was answering) is retried from the last event seen, waiting
         0.25 s, then twice as long each time up to 5 s, until `deadline` seconds (default 60)
         have passed since the first failure after the last event received; then
         `GatewayError` (status 0). A refusal (the key, an unknown job, a bad `after`) raises
@@ -176,6 +177,8 @@ class HyReachClient:
                 _closed(exc)
             except InvalidStatus as exc:
                 _refused(exc)
+            except InvalidMessage:  # the handshake cut short: a gateway going down or up
+                pass
             except OSError:
                 pass
             time.sleep(backoff.delay())
@@ -265,6 +268,8 @@ class AsyncHyReachClient:
                 _closed(exc)
             except InvalidStatus as exc:
                 _refused(exc)
+            except InvalidMessage:  # the handshake cut short: a gateway going down or up
+                pass
             except OSError:
                 pass
             await asyncio.sleep(backoff.delay())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -17,7 +18,9 @@ from server.schemas import JobState, ReachRequest
 from server.settings import StageTimeouts
 from server.store import JobStore
 from workers.arm.proxy import ZenohArm
+from workers.runtime import logs
 
+log = logging.getLogger(__name__)
 PERCEPTION, PLANNING, CONTROL, ARM = "perception", "planning", "control", "arm"
 
 
@@ -51,7 +54,9 @@ class JobContext:
         self.bus.publish(self.job_id, type_, _jsonable(data))
 
     def enter(self, state: JobState, **data: Any) -> None:
-        """Move to `state` (stored, then announced)."""
+        """Move to `state` (stored, then announced; the stage of the log lines that follow)."""
+        logs.bind(stage=state.value)
+        logs.event(log, "job.stage", **_jsonable(data))
         self.state = state
         self.store.set_state(self.job_id, state)
         self.emit("state", state=state.value, **data)

@@ -83,6 +83,9 @@ async def execute(
                 "orientation_error_deg",
                 "advanced_m",
                 "contact",
+                "refused",
+                "rejected",
+                "trace",
             )
         }
         run.waypoints[i] = summary

@@ -10,12 +10,17 @@ control worker halt the moment it drops, so a gateway that dies leaves nothing m
 releases the arm once the node says its motion has ended, then withdraws the token.
 
 A gateway start first stops (waiting for the node to confirm) every arm that a job left
-running had, then turns those jobs into FAILED("interrupted")."""
+running had, then turns those jobs into FAILED("interrupted").
+
+Logs (`workers.runtime.logs`): `job.accepted`/`job.refused` at submit, `job.started` when the
+job gets its arm, `job.ended` with the state and reason; a job's task runs with its job id and
+arm in the log context, so every line it causes, in any process it calls, carries them."""
 
 from __future__ import annotations
 
 import asyncio
 import logging
+import time
 import uuid
 from collections import Counter, defaultdict
 from collections.abc import Awaitable
@@ -32,6 +37,7 @@ from server.schemas import JobState, ReachRequest, ReachResult, StopReply
 from server.settings import GatewaySettings
 from server.store import INTERRUPTED, JobStore, StoredJob
 from workers.arm.messages import pack_acquire, pack_release
+from workers.runtime import logs
 from workers.runtime.client import RemoteError, WorkerUnavailableError
 from workers.runtime.lease import owner_key
 from workers.runtime.node import verb_key
@@ -118,6 +124,38 @@ class JobManager:
     def submit(self, request: ReachRequest) -> tuple[StoredJob, bool]:
         """Store and start a reach; returns (job, created). An idempotency key seen before
         returns that job (created False)."""
+        try:
+            old = self._admit(request)
+        except HyReachError as exc:
+            logs.event(log, "job.refused", logging.WARNING, arm=request.arm_id, why=str(exc))
+            raise
+        if old is not None:
+            return old, False
+        arm = request.arm_id
+        job_id = uuid.uuid4().hex
+        job = self.store.create(job_id, request)
+        opts = request.options
+        logs.event(
+            log,
+            "job.accepted",
+            job_id=job_id,
+            arm=arm,
+            goal=request.goal,
+            scene=request.scene,
+            method=opts.method,
+            queued=self._waiting[arm],
+        )
+        self.bus.publish(job_id, "state", {"state": JobState.QUEUED.value})
+        self._waiting[arm] += 1
+        self.metrics.running.inc()
+        self._tasks[job_id] = asyncio.create_task(
+            self._run(job_id, request), name=f"reach-{job_id}"
+        )
+        return job, True
+
+    def _admit(self, request: ReachRequest) -> StoredJob | None:
+        """The job of a known idempotency key (None: a new one may start); raises why a new
+        reach is refused now."""
         key = request.options.idempotency_key
         if key is not None:
             old = self.store.by_idempotency_key(key)
@@ -126,7 +164,7 @@ class JobManager:
                     raise IdempotencyConflictError(
                         f"idempotency key {key!r} was used for a different request (job {old.id})"
                     )
-                return old, False
+                return old
         missing = self.fleet.missing()
         if missing:
             raise MissingWorkersError(
@@ -138,18 +176,12 @@ class JobManager:
             raise QueueFullError(
                 f"{self._waiting[arm]} reaches are already waiting for arm {arm}; retry later"
             )
-        job_id = uuid.uuid4().hex
-        job = self.store.create(job_id, request)
-        self.bus.publish(job_id, "state", {"state": JobState.QUEUED.value})
-        self._waiting[arm] += 1
-        self.metrics.running.inc()
-        self._tasks[job_id] = asyncio.create_task(
-            self._run(job_id, request), name=f"reach-{job_id}"
-        )
-        return job, True
+        return None
 
     async def _run(self, job_id: str, request: ReachRequest) -> None:
         arm = request.arm_id
+        logs.bind(job_id=job_id, arm=arm)  # this task's own context: every line it logs
+        t0 = time.monotonic()
         ctx = JobContext(job_id, request, self.bus, self.store, self.fleet, self.settings.timeouts)
         state, reason, result = JobState.FAILED, "", None
         try:
@@ -157,6 +189,7 @@ class JobManager:
                 async with self._arm_locks[arm]:
                     self._waiting[arm] -= 1
                     self._active[arm] = job_id
+                    logs.event(log, "job.started", waited_s=round(time.monotonic() - t0, 3))
                     self._contexts[job_id] = ctx
                     key = owner_key(self.gateway_id, job_id)
                     token = self.fleet.session.liveliness().declare_token(key)
@@ -209,11 +242,26 @@ class JobManager:
         for stage, seconds in ctx.timings.items():
             self.metrics.stage.labels(stage).observe(seconds)
         self.metrics.running.dec()
-        self._finish(job_id, state, reason, result)
+        self._finish(job_id, state, reason, result, time.monotonic() - t0)
 
     def _finish(
-        self, job_id: str, state: JobState, reason: str, result: ReachResult | None
+        self,
+        job_id: str,
+        state: JobState,
+        reason: str,
+        result: ReachResult | None,
+        seconds: float | None = None,
     ) -> None:
+        logs.event(
+            log,
+            "job.ended",
+            logging.INFO if state == JobState.DONE else logging.WARNING,
+            job_id=job_id,
+            stage=state.value,
+            state=state.value,
+            reason=reason,
+            duration_s=None if seconds is None else round(seconds, 3),
+        )
         self.store.set_state(job_id, state, reason, result)
         self.metrics.jobs.labels(state.value).inc()
         self.bus.publish(job_id, "state", {"state": state.value, "reason": reason})
@@ -270,6 +318,7 @@ class JobManager:
             return job
         task = self._tasks[job_id]
         self._why_cancelled[job_id] = why
+        logs.event(log, "job.cancel", job_id=job_id, why=why)
         task.cancel()
         await asyncio.wait({task}, timeout=5.0 + ARM_SETTLE_S)
         return self.store.get(job_id)
@@ -278,6 +327,7 @@ class JobManager:
         """Halt `arm_id` now: control workers stop executing on it, the arm stops its motion,
         and the reach running on it ends CANCELLED ("arm stopped")."""
         job_id = self._active.get(arm_id)
+        logs.event(log, "arm.stop", logging.WARNING, arm=arm_id, job_id=job_id)
         n, arm_ok = await self._halt_arm(arm_id)
         if job_id is not None and job_id in self._tasks:
             self._why_cancelled[job_id] = "arm stopped by operator"
@@ -309,7 +359,8 @@ class JobManager:
 
     def _ask(self, key: str, payload: bytes, timeout: float = 3.0) -> dict[str, Any] | None:
         """The body of the first reply from `key` ({} when not a frame); None: no answer."""
-        for r in self.fleet.session.get(key, payload=payload, timeout=timeout):
+        carried = logs.attachment()
+        for r in self.fleet.session.get(key, payload=payload, timeout=timeout, attachment=carried):
             if r.ok is not None:
                 try:
                     return dict(unpack(r.ok.payload.to_bytes())[1])

@@ -4,13 +4,16 @@
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from hyreach.errors import HyReachError
 from hyreach.goals import GoalCandidate
 from hyreach.occupancy import OccupancyGrid
+from hyreach.se3 import Array
 from server.orchestrator.context import ARM, ArmLink, JobContext, NoPlanError, ReachFailedError
+from server.orchestrator.correcting import correction
 from server.orchestrator.executing import execute
 from server.orchestrator.pictures import path_picture
 from server.orchestrator.planning import plan_reach
@@ -79,6 +82,13 @@ async def plan_looking(
 SIMULATED_KINDS = ("pybullet", "rigid-only", "planar")  # arms whose workspace is known clear
 
 
+def unseen_is_free(arm_kind: str, option: bool | None) -> bool:
+    """Whether space no camera view covered counts as free for this reach: the request's
+    `operator_guarantee` when it names one, else only on a simulated arm (a hardware arm's
+    unseen space stays unknown, and the rigid links keep out of it)."""
+    return arm_kind in SIMULATED_KINDS if option is None else option
+
+
 def motion_guard(ctx: JobContext, grid: OccupancyGrid, target: Target) -> GuardSpec:
     """The closed loop's guard for this job: perception's grid, the job's method and tau, the
     goal carved as the planner carves it."""
@@ -98,13 +108,100 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
     """The stages after the reset (and the first truth reading, when scoring)."""
     js = await arm.run("joint_state")
     info = await arm.run("describe")
-    guarantee = ctx.request.options.operator_guarantee
     scene = Scene(
         home=np.r_[js.positions, js.pressures].astype(float),
-        operator_guarantee=info.kind in SIMULATED_KINDS if guarantee is None else guarantee,
+        operator_guarantee=unseen_is_free(info.kind, ctx.request.options.operator_guarantee),
     )
     detection = await find_goal(ctx, arm, scene)
     plan, detection, cand = await plan_looking(ctx, arm, scene, detection)
+    assert scene.grid is not None and detection.target is not None
+    ended = await _follow(ctx, arm, scene, scorer, plan, cand, detection)
+    check = await final_check(
+        ctx,
+        arm,
+        detection.target,
+        ended.p_tip,
+        ended.stopped,
+        ended.tip_error,
+        scene.grid,
+        plan.waypoints[-1:-4:-1],  # the plan's last configurations, last first
+    )
+    for round_ in range(ctx.request.options.correction_rounds):
+        fix = (
+            None
+            if ended.stopped
+            else correction(
+                check, detection, ended.p_tip, ended.tip_error, scene.grid, ctx.request.goal
+            )
+        )
+        if fix is None:
+            break
+        ctx.emit("correcting", round=round_ + 1, why=fix.why, moved_m=fix.moved_m)
+        js = await arm.run("joint_state")
+        here = np.r_[js.positions, js.pressures].astype(float)
+        try:
+            plan, cand = await plan_reach(ctx, scene.grid, here, fix.detection)
+        except ReachFailedError as exc:  # the first verdict stands
+            ctx.emit("correction_failed", round=round_ + 1, reason=str(exc))
+            break
+        detection = fix.detection
+        assert detection.target is not None
+        ended = await _follow(ctx, arm, scene, scorer, plan, cand, detection)
+        check = await final_check(
+            ctx,
+            arm,
+            detection.target,
+            ended.p_tip,
+            ended.stopped,
+            ended.tip_error,
+            scene.grid,
+            plan.waypoints[-1:-4:-1],
+        )
+    spent = 0.0 if scorer is None else scorer.seconds
+    ctx.timings["total"] = round(time.perf_counter() - t0 - spent, 4)
+    assert detection.target is not None
+    target = np.asarray(detection.target.position, float)
+    # the perceived surface (a touch goal lies inside it, so the tip stops short of the pose):
+    # a round goal's sphere, any other shape's nearest reconstructed point
+    surface_gap = perceived_gap(ended.p_tip, detection.target, ctx.request.goal)
+    return ReachResult(
+        reached=check.reached,
+        reason=check.reason,
+        tip_error_m=ended.tip_error,
+        target_distance_m=surface_gap,
+        tip_position_m=tuple(ended.p_tip.round(5)),
+        target_position_m=tuple(target.round(5)),
+        views=len(scene.views),
+        plan_cost=plan.cost,
+        waypoints=ended.waypoints,
+        timings_s=dict(ctx.timings),
+        **ctx.scored,
+    )
+
+
+@dataclass(frozen=True)
+class Ended:
+    """Where a followed plan ended: the sensed tip `p_tip` (3,) m, its distance to the plan's
+    end (m), whether the execution was stopped, the waypoints sent."""
+
+    p_tip: Array
+    tip_error: float
+    stopped: bool
+    waypoints: int
+
+
+async def _follow(
+    ctx: JobContext,
+    arm: ArmLink,
+    scene: Scene,
+    scorer: Scorer | None,
+    plan: Plan,
+    cand: GoalCandidate,
+    detection: DetectionReply,
+) -> Ended:
+    """EXECUTING `plan` to `cand` of `detection` (guarded approach after a stand-off plan,
+    the grid guard on every closed-loop move), the path picture, and the truth's score when
+    scoring (the last one made is the reach's)."""
     assert scene.grid is not None and detection.target is not None
     path = plan.tip_poses[1:] if len(plan.tip_poses) > 1 else plan.tip_poses
     planned = plan.waypoints[1:] if len(plan.waypoints) > 1 else plan.waypoints
@@ -133,29 +230,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
     ctx.emit("artifact", name="path.png", artifact=f"/reach/{ctx.job_id}/artifacts/path.png")
     if scorer is not None:
         await scorer.finish()
-    spent = 0.0 if scorer is None else scorer.seconds
-    ctx.timings["total"] = round(time.perf_counter() - t0 - spent, 4)
-    # the perceived surface (a touch goal lies inside it, so the tip stops short of the pose):
-    # a round goal's sphere, any other shape's nearest reconstructed point
-    surface_gap = perceived_gap(p_tip, detection.target, ctx.request.goal)
-    retreat = plan.waypoints[-1:-4:-1]  # the plan's last configurations, last first
-    check = await final_check(
-        ctx, arm, detection.target, p_tip, run.stopped, tip_error, scene.grid, retreat
-    )
-    reached, reason = check.reached, check.reason
-    return ReachResult(
-        reached=reached,
-        reason=reason,
-        tip_error_m=tip_error,
-        target_distance_m=surface_gap,
-        tip_position_m=tuple(p_tip.round(5)),
-        target_position_m=tuple(target.round(5)),
-        views=len(scene.views),
-        plan_cost=plan.cost,
-        waypoints=len(path),
-        timings_s=dict(ctx.timings),
-        **ctx.scored,
-    )
+    return Ended(p_tip, tip_error, run.stopped, len(path))
 
 
 __all__ = ["ReachFailedError", "run_reach"]

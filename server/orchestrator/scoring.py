@@ -34,6 +34,8 @@ def _facts(s: TruthSnapshot) -> dict[str, Any]:
         "max_soft_links": s.tally.max_soft_links,
         "rigid_objects": list(s.tally.rigid_objects),
         "soft_objects": list(s.tally.soft_objects),
+        "self_contacts": s.tally.self_motions,
+        "self_pairs": list(s.tally.self_pairs),
     }
 
 

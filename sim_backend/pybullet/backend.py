@@ -30,7 +30,7 @@ from hyreach.state import ActuationReport, BackendInfo, CameraView, JointState, 
 from sim_backend.config import PyBulletConfig
 from sim_backend.protocol import CAP_CAPTURE, CAP_SOFT, CAP_TRUTH, SceneRef
 from sim_backend.pybullet.camera import camera_from_tip, render
-from sim_backend.pybullet.contact_tally import SAMPLE_EVERY, ContactAccumulator
+from sim_backend.pybullet.contact_tally import SAMPLE_EVERY, ContactAccumulator, SelfPairs
 from sim_backend.pybullet.truth import PyBulletTruth
 from sim_backend.pybullet.urdf import ArmLayout, build_urdf
 from sim_backend.pybullet.world import WorldBodies, build_world
@@ -170,6 +170,7 @@ class PyBulletArm:
         self._link_names = {v: k for k, v in by_link.items()} | {-1: "base"}
         self._soft_link_idx = {by_link[n] for n in layout.soft_links}
         self._tally_links = self._soft_link_idx | {self._tip_idx}
+        self._self_pairs = SelfPairs.of_arm(pb, self._arm_id, self._soft_link_idx, self._link_names)
         self._all_idx = self._rigid_idx + self._soft_idx
         self._zeros = [0.0] * len(self._soft_idx)
 
@@ -276,10 +277,8 @@ class PyBulletArm:
                     settled = True
                     break
                 if steps % SAMPLE_EVERY == 0:
-                    self.contact_tally.sample(
-                        pb, self._arm_id, self._tally_links, self._bodies.names
-                    )
-            self.contact_tally.sample(pb, self._arm_id, self._tally_links, self._bodies.names)
+                    self._sample_contacts(pb)
+            self._sample_contacts(pb)
             self.contact_tally.end_motion()
             pose = self.read_pose()
         return ActuationReport(
@@ -292,6 +291,11 @@ class PyBulletArm:
             sim_time=steps * cfg.time_step,
             stopped=stopped,
         )
+
+    def _sample_contacts(self, pb: Any) -> None:
+        """One sample of the truth contact tally: the scene contacts and the self-contacts."""
+        self.contact_tally.sample(pb, self._arm_id, self._tally_links, self._bodies.names)
+        self.contact_tally.sample_self(pb, self._arm_id, self._self_pairs)
 
     def _hold(self, pb: Any) -> None:
         """Freeze the rigid joints where they are (the soft segment keeps its pressures)."""

@@ -2,16 +2,122 @@
 
 `PyBulletArm.actuate` samples the contact manifold every `SAMPLE_EVERY` physics steps of its
 settle loop (and at its last step); reading the manifold PyBullet already computed is cheap.
-The tally is cleared by `reset`. Nothing the robot runs reads it: it is for scoring."""
+The tally is cleared by `reset`. Nothing the robot runs reads it: it is for scoring.
+
+Self-contact is sampled at the same instants. The arm is loaded without
+`URDF_USE_SELF_COLLISION` (its links pass through each other, as the soft chain's overlapping
+links must), so the manifold never holds arm-arm pairs; `SelfPairs` asks PyBullet's closest
+points (distance <= 0) for each counted pair of the arm's own links instead, after an AABB
+overlap test that leaves only the pairs near each other. Its docstring says which pairs count."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from hyreach.scoring import ContactTally
 
 SAMPLE_EVERY = 10  # physics steps (10 ms at the default 1 ms step)
+JOINT_FIXED = 4  # pybullet.JOINT_FIXED
+
+
+@dataclass(frozen=True)
+class SelfPairs:
+    """The pairs of the arm's own links whose contact is a self-collision, by PyBullet link
+    index (`a[k]`, `b[k]`; named `names[k]`, "link_a-link_b").
+
+    Links joined by fixed joints move as one part (wrist 3, the flange and the mount; in the
+    Rigid Only arm also its straight segment link). Among the links that carry collision
+    geometry, a pair counts unless:
+
+    - both are in one part: nothing moves them relative to each other;
+    - their parts are joined by one joint (parent and child): they share the joint and touch
+      around it by construction;
+    - both are soft links: the chain's links overlap their neighbours by construction, and the
+      segment, bending in one plane by at most about 3.2 rad, cannot come back onto itself
+      (the planner's "soft-soft" rule);
+    - one is a soft link and the other is in the part that carries the segment (wrist 3 and
+      the mount): the first links overlap the mount's end by construction, and the planner
+      finds the rest of the segment always clear of that part ("home" and "apart").
+
+    For the UR5e-class arm: the 14 pairs of the base column, upper arm, forearm, wrist 1,
+    wrist 2 and the wrist 3 part that are not neighbours, and each soft link against the base
+    column, upper arm, forearm, wrist 1 and wrist 2."""
+
+    a: tuple[int, ...]
+    b: tuple[int, ...]
+    names: tuple[str, ...]
+    links: tuple[int, ...]  # the links in some pair, for their AABBs
+    _ia: NDArray[np.int64]  # positions of a[k] and b[k] in `links`
+    _ib: NDArray[np.int64]
+
+    @classmethod
+    def of_arm(cls, pb: Any, arm_id: int, soft_links: set[int], names: dict[int, str]) -> SelfPairs:
+        """The counted pairs of body `arm_id`, whose links `soft_links` are the soft segment;
+        `names`: link index -> name."""
+        parent: dict[int, int] = {}
+        fixed: dict[int, bool] = {}
+        for j in range(pb.getNumJoints(arm_id)):
+            info = pb.getJointInfo(arm_id, j)
+            parent[j], fixed[j] = int(info[16]), info[2] == JOINT_FIXED
+
+        def part(link: int) -> int:  # the link heading its part (reached through fixed joints)
+            while link != -1 and fixed[link]:
+                link = parent[link]
+            return link
+
+        def adjacent(p: int, q: int) -> bool:
+            return (p != -1 and part(parent[p]) == q) or (q != -1 and part(parent[q]) == p)
+
+        roots = [s for s in soft_links if parent[s] not in soft_links]
+        carrier = part(parent[min(roots)]) if roots else None
+        solid = [k for k in [-1, *parent] if pb.getCollisionShapeData(arm_id, k)]
+        pairs: list[tuple[int, int]] = []
+        for i, p in enumerate(solid):
+            for q in solid[i + 1 :]:
+                pp, pq = part(p), part(q)
+                soft_p, soft_q = p in soft_links, q in soft_links
+                if pp == pq or adjacent(pp, pq) or (soft_p and soft_q):
+                    continue
+                if (soft_p and pq == carrier) or (soft_q and pp == carrier):
+                    continue
+                pairs.append((p, q))
+        links = tuple(sorted({k for pair in pairs for k in pair}))
+        at = {k: i for i, k in enumerate(links)}
+        return cls(
+            a=tuple(p for p, _ in pairs),
+            b=tuple(q for _, q in pairs),
+            names=tuple(f"{names.get(p, p)}-{names.get(q, q)}" for p, q in pairs),
+            links=links,
+            _ia=np.array([at[p] for p, _ in pairs], dtype=np.int64),
+            _ib=np.array([at[q] for _, q in pairs], dtype=np.int64),
+        )
+
+    def touching(self, pb: Any, arm_id: int) -> list[int]:
+        """The pairs (indices k) in contact now: PyBullet closest points at distance <= 0,
+        asked only for the pairs whose AABBs overlap (each AABB holds its link's shape)."""
+        if not self.a:
+            return []
+        box = np.array([pb.getAABB(arm_id, k) for k in self.links])  # (L, 2, 3)
+        lo, hi = box[:, 0], box[:, 1]
+        near = np.all((lo[self._ia] <= hi[self._ib]) & (lo[self._ib] <= hi[self._ia]), axis=1)
+        return [
+            int(k)
+            for k in np.flatnonzero(near)
+            if any(
+                c[8] <= 0
+                for c in pb.getClosestPoints(
+                    bodyA=arm_id,
+                    bodyB=arm_id,
+                    distance=0.0,
+                    linkIndexA=self.a[k],
+                    linkIndexB=self.b[k],
+                )
+            )
+        ]
 
 
 @dataclass
@@ -27,8 +133,12 @@ class ContactAccumulator:
     max_soft_links: int = 0
     rigid_objects: set[str] = field(default_factory=set)
     soft_objects: set[str] = field(default_factory=set)
+    self_motions: int = 0
+    self_samples: int = 0
+    self_pairs: set[str] = field(default_factory=set)
     _rigid_now: bool = False
     _soft_now: bool = False
+    _self_now: bool = False
 
     def sample(self, pb: Any, arm_id: int, soft_links: set[int], names: dict[int, str]) -> None:
         """Read the current contacts of body `arm_id`; links in `soft_links` are the soft
@@ -54,11 +164,19 @@ class ContactAccumulator:
         self._rigid_now |= rigid
         self._soft_now |= soft
 
+    def sample_self(self, pb: Any, arm_id: int, pairs: SelfPairs) -> None:
+        """Read the arm's self-contacts now (call at the same instants as `sample`)."""
+        hit = pairs.touching(pb, arm_id)
+        self.self_samples += bool(hit)
+        self.self_pairs.update(pairs.names[k] for k in hit)
+        self._self_now |= bool(hit)
+
     def end_motion(self) -> None:
         self.motions += 1
         self.rigid_motions += self._rigid_now
         self.soft_motions += self._soft_now
-        self._rigid_now = self._soft_now = False
+        self.self_motions += self._self_now
+        self._rigid_now = self._soft_now = self._self_now = False
 
     def report(self) -> ContactTally:
         return ContactTally(
@@ -71,4 +189,7 @@ class ContactAccumulator:
             max_soft_links=self.max_soft_links,
             rigid_objects=tuple(sorted(self.rigid_objects)),
             soft_objects=tuple(sorted(self.soft_objects)),
+            self_motions=self.self_motions,
+            self_samples=self.self_samples,
+            self_pairs=tuple(sorted(self.self_pairs)),
         )

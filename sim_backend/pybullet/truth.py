@@ -62,11 +62,13 @@ class PyBulletTruth:
             for link in tip_links:
                 if pb.getClosestPoints(a._arm_id, body, TOUCH_DISTANCE, linkIndexA=link):
                     tips.add(name)
+        pairs = a._self_pairs
         return ContactReport(
             rigid=tuple(sorted(rigid)),
             soft=tuple(sorted(soft)),
             soft_links=len(soft_links),
             tip_goals=tuple(sorted(tips)),
+            self_pairs=tuple(sorted(pairs.names[k] for k in pairs.touching(pb, a._arm_id))),
         )
 
     def render(
@@ -157,5 +159,6 @@ class PyBulletTruth:
                 tip_contact=goal in c.tip_goals,
                 rigid_now=c.rigid,
                 soft_now=c.soft,
+                self_now=c.self_pairs,
                 tally=self.contact_tally(),
             )

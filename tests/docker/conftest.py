@@ -60,3 +60,32 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def wheel_names(wheel: Path) -> set[str]:
     with zipfile.ZipFile(wheel) as z:
         return set(z.namelist())
+
+
+# the deployment's zenoh router config (docker-compose mounts this file) and its credentials
+ROUTER_CONFIG = ROOT / "docker" / "zenoh" / "router.json5"
+MAKE_CREDENTIALS = ROOT / "docker" / "zenoh" / "make-credentials.sh"
+IDENTITIES = ("gateway", "arm", "perception", "planning", "control")
+
+
+def make_credentials(directory: Path) -> Path:
+    """Fresh credentials in `directory` by the deployment's script: `users` (the router's
+    dictionary) and `<user>.password` for each identity; returns `directory`."""
+    r = subprocess.run(
+        ["sh", str(MAKE_CREDENTIALS), str(directory)], capture_output=True, text=True, timeout=30
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    return directory
+
+
+def router_config(endpoint: str, users: Path) -> Any:
+    """The deployment's router config as compose runs it, but listening on `endpoint` and
+    reading the dictionary `users` (compose: the secret /run/secrets/zenoh_users)."""
+    import json
+
+    import zenoh
+
+    config = zenoh.Config.from_file(str(ROUTER_CONFIG))
+    config.insert_json5("listen/endpoints", json.dumps([endpoint]))
+    config.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(users)))
+    return config

@@ -3,9 +3,10 @@ modules imports, every file the packages read at run time and every module the c
 services run. Slow: installed into a clean virtual environment (the project's dependencies
 made importable by a .pth file, the checkout kept off sys.path: it runs from a temporary
 directory), every entry point imports from site-packages, the weights load from there, every
-command's --help runs from the console script, and the compose services (a `hyreach
-zenoh-hub` router standing in for zenohd) and `hyreach serve` start and pass their health
-checks."""
+command's --help runs from the console script, and the compose services (a zenoh router with
+the deployment's config, docker/zenoh/router.json5, and fresh credentials standing in for
+zenohd: every service logs in and does its part under its access control) and `hyreach serve`
+start and pass their health checks."""
 
 from __future__ import annotations
 
@@ -25,6 +26,8 @@ from typing import Any
 
 import pytest
 import yaml
+
+from tests.docker.conftest import ROUTER_CONFIG, make_credentials
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPOSE = ROOT / "docker" / "docker-compose.yml"
@@ -151,11 +154,13 @@ class Installed:
             return [str(self.bin / argv[0]), *argv[1:]]
         return argv
 
-    def run(self, argv: list[str], timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+    def run(
+        self, argv: list[str], timeout: float = 120.0, env: dict[str, str] | None = None
+    ) -> subprocess.CompletedProcess[str]:
         return subprocess.run(
             self.cmd(argv),
             cwd=self.cwd,
-            env=self.env,
+            env={**self.env, **(env or {})},
             capture_output=True,
             text=True,
             timeout=timeout,
@@ -334,16 +339,35 @@ def _stop(procs: dict[str, Any], grace: float = 20.0) -> dict[str, int]:
     return codes
 
 
+# the zenohd service: a router with the deployment's config (argv: config, endpoint, users)
+ROUTER = r"""
+import json, signal, sys, threading, zenoh
+config = zenoh.Config.from_file(sys.argv[1])
+config.insert_json5("listen/endpoints", json.dumps([sys.argv[2]]))
+config.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(sys.argv[3]))
+session = zenoh.open(config)
+print(json.dumps({"zenoh_router": sys.argv[2]}), flush=True)
+done = threading.Event()
+for sig in (signal.SIGINT, signal.SIGTERM):
+    signal.signal(sig, lambda *_: done.set())
+done.wait()
+session.close()
+"""
+SECRETS = "/run/secrets/zenoh_"  # compose's secret files: /run/secrets/zenoh_<user>
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_the_compose_services_start_from_the_wheel(installed: Installed, tmp_path: Path) -> None:
     """Each compose service's command and health check, as written there, from the installed
-    wheel; a `hyreach zenoh-hub` (a zenoh router) stands in for the zenohd service, the
-    gateway listens on loopback and a free port."""
+    wheel; a zenoh router with the deployment's config (authentication and access control)
+    and fresh credentials stands in for the zenohd service, each service reading its own
+    password file; the gateway listens on loopback and a free port."""
     compose = yaml.safe_load(COMPOSE.read_text())
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     port = _free_port()
     key = "wheel-test-key-0123456789"
+    creds = make_credentials(tmp_path / "credentials")
 
     def local(word: str) -> str:
         return (
@@ -357,15 +381,15 @@ def test_the_compose_services_start_from_the_wheel(installed: Installed, tmp_pat
     checks: dict[str, list[str]] = {}
     healthy: set[str] = set()
     ids: dict[str, str] = {}
+    envs: dict[str, dict[str, str]] = {}  # each service's environment: its health check's too
     services = {n: svc for n, svc in compose["services"].items() if n != "zenoh"}
     assert set(services) == {"gateway", *WORKERS}
     try:
         logs["zenoh"] = tmp_path / "zenoh.log"
-        procs["zenoh"] = installed.start(
-            ["hyreach", "zenoh-hub", "--listen", endpoint], logs["zenoh"]
-        )
+        router = [str(ROUTER_CONFIG), endpoint, str(creds / "users")]
+        procs["zenoh"] = installed.start(["python", "-c", ROUTER, *router], logs["zenoh"])
         deadline = time.monotonic() + START_TIMEOUT_S
-        while "zenoh_hub" not in logs["zenoh"].read_text():  # listening: the router is healthy
+        while "zenoh_router" not in logs["zenoh"].read_text():  # listening: it is healthy
             assert procs["zenoh"].poll() is None, _tail(logs["zenoh"])
             assert time.monotonic() < deadline, _tail(logs["zenoh"])
             time.sleep(0.2)
@@ -382,6 +406,12 @@ def test_the_compose_services_start_from_the_wheel(installed: Installed, tmp_pat
                 else:
                     ids[name] = cmd[cmd.index("--id") + 1]
                 env = {k: local(str(v)) for k, v in svc.get("environment", {}).items()}
+                secret = env["HYREACH_ZENOH__PASSWORD_FILE"]
+                assert secret.startswith(SECRETS), secret
+                env["HYREACH_ZENOH__PASSWORD_FILE"] = str(
+                    creds / f"{secret.removeprefix(SECRETS)}.password"
+                )
+                envs[name] = env
                 if "HYREACH_API_KEY" in env:
                     env["HYREACH_API_KEY"] = key
                 if "HYREACH_DB_PATH" in env:
@@ -394,7 +424,7 @@ def test_the_compose_services_start_from_the_wheel(installed: Installed, tmp_pat
             for name, p in procs.items():
                 assert p.poll() is None, f"{name} exited with {p.returncode}\n" + _tail(logs[name])
             for name in [n for n in checks if n not in healthy]:
-                if installed.run(checks[name], timeout=60).returncode == 0:
+                if installed.run(checks[name], timeout=60, env=envs[name]).returncode == 0:
                     healthy.add(name)
             if time.monotonic() > deadline:
                 late = sorted(set(services) - healthy)

@@ -14,6 +14,7 @@ import pytest
 import zenoh
 from fastapi.testclient import TestClient
 
+from bench.fault_bench import check_own_gateway
 from server.app import create_app
 from server.settings import GatewaySettings
 from server.stack import KINDS, Stack, StackSpec
@@ -107,6 +108,7 @@ def running_stack(
     st = Stack(spec).start()
     try:
         st.wait_ready(150)
+        check_own_gateway(st)  # not another stack's gateway that took the port meanwhile
         yield st
     finally:
         st.stop()

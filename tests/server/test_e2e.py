@@ -43,9 +43,12 @@ def _connect(url: str, attempts: int = 3):
     for attempt in range(attempts):
         try:
             return connect(url, additional_headers=HEADERS, open_timeout=10)
-        except InvalidStatus:
-            if attempt == attempts - 1:
-                raise
+        except InvalidStatus as exc:
+            if attempt == attempts - 1:  # the body says which layer refused it
+                r = exc.response
+                raise AssertionError(
+                    f"event socket refused: HTTP {r.status_code} {r.headers!r} {r.body!r}"
+                ) from exc
             time.sleep(1.0)
     raise AssertionError("unreachable")
 

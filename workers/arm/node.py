@@ -12,7 +12,11 @@ one is set only motion verbs (`reset`, `actuate`) carrying that owner are served
 else's are refused naming the arm and its holder (`stop` and the readings are served to
 anyone). The node follows the holder's liveliness token and, the moment it drops, stops the
 motion (as `stop` does) and drops the holder; an owner that went away or released the arm is
-refused motion from then on. With no holder set, motion verbs are served as they come."""
+refused motion from then on. With no holder set, motion verbs are served as they come.
+
+Logs (`workers.runtime.logs`): `arm.acquired`, `arm.released`, `arm.stop`, `arm.owner_lost`
+(with the owner's job id); the per-step verbs (`actuate`, `pose`, `joints`, `capture`,
+`describe`) are logged at DEBUG only."""
 
 from __future__ import annotations
 
@@ -47,13 +51,15 @@ from workers.arm.messages import (
     pack_view,
     unpack_truth_request,
 )
-from workers.runtime.lease import OwnerWatch, check_owner
+from workers.runtime import logs
+from workers.runtime.lease import OwnerWatch, check_owner, job_of
 from workers.runtime.node import WorkerNode
 
 log = logging.getLogger(__name__)
 MAX_STOP_WAIT_S = 30.0  # the longest a `stop` may be asked to wait for the motion to end
 LOST_OWNER_SETTLE_S = 5.0  # s: how long a lost owner's motion is stopped until the arm is idle
 ENDED_OWNERS = 1024  # owners remembered as gone or released (their motion is refused)
+QUIET_VERBS = ("describe", "actuate", "pose", "joints", "capture")  # per step: DEBUG logs
 
 
 class ArmService:
@@ -171,7 +177,7 @@ class ArmService:
                 self.session, owner, lambda: self._owner_lost(owner), f"arm {self.arm_id}"
             )
             self._holder = owner
-        log.info("arm %s held by %s", self.arm_id, owner)
+        logs.event(log, "arm.acquired", arm=self.arm_id, owner=owner, job_id=job_of(owner))
         return pack("held", {"arm_id": self.arm_id, "holder": owner})
 
     def release(self, data: bytes) -> bytes:
@@ -193,7 +199,9 @@ class ArmService:
                 self._drop_holder()
             self._end(owner, "was released")
         if released:
-            log.info("arm %s released by %s", self.arm_id, owner)
+            logs.event(
+                log, "arm.released", arm=self.arm_id, owner=owner, job_id=job_of(owner), idle=idle
+            )
         return pack("released", {"arm_id": self.arm_id, "released": released, "idle": idle})
 
     def _drop_holder(self) -> None:
@@ -208,14 +216,29 @@ class ArmService:
             self._end(owner, "ended: its owner went away")
             if self._holder != owner:
                 return
-        log.warning("arm %s: holder %s went away; stopping the arm", self.arm_id, owner)
+        logs.event(
+            log,
+            "arm.owner_lost",
+            logging.WARNING,
+            arm=self.arm_id,
+            owner=owner,
+            job_id=job_of(owner),
+            why="its owner token dropped; stopping the arm",
+        )
         self.backend.stop()
         idle = self._wait_idle(LOST_OWNER_SETTLE_S, halt=True)
         with self._lease:
             if self._holder == owner:
                 self._drop_holder()
         if not idle:
-            log.warning("arm %s still moving after its holder went away", self.arm_id)
+            logs.event(
+                log,
+                "arm.still_moving",
+                logging.WARNING,
+                arm=self.arm_id,
+                job_id=job_of(owner),
+                settle_s=LOST_OWNER_SETTLE_S,
+            )
 
     def _wait_idle(self, wait: float, halt: bool) -> bool:
         """Until no motion is in progress (True) or `wait` s have passed (False); with `halt`,
@@ -293,8 +316,11 @@ class ArmService:
         except WireError:
             wait = 0.0
         if wait == 0.0:
+            logs.event(log, "arm.stop", arm=self.arm_id, holder=self._holder)
             return pack("stopped", {})
-        return pack("stopped", {"idle": self._wait_idle(wait, halt=True)})
+        idle = self._wait_idle(wait, halt=True)
+        logs.event(log, "arm.stop", arm=self.arm_id, holder=self._holder, wait_s=wait, idle=idle)
+        return pack("stopped", {"idle": idle})
 
     def truth(self, data: bytes) -> bytes:
         """Evaluation only: the scoring facts about a goal object (simulator truth)."""
@@ -331,7 +357,7 @@ class ArmNode(WorkerNode):
         handlers: dict,
         period: float,
     ) -> None:
-        super().__init__(session, KIND, arm_id, handlers)
+        super().__init__(session, KIND, arm_id, handlers, quiet=QUIET_VERBS)
         self._service = service
         self._halt = threading.Event()
         self._ticker = threading.Thread(target=self._tick, args=(period,), daemon=True)

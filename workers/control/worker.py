@@ -15,6 +15,8 @@ Verbs on `hyreach/control/<id>/<verb>` (token `hyreach/workers/control/<id>`):
 - `stop`: body {arm_id} -> halts that execution at its next control step (and the arm's motion).
 Progress: a `waypoint_progress` frame put on `hyreach/control/<id>/progress` after each
 waypoint. The arm is reached only through `ZenohArm`: the worker never imports the simulator.
+Logs (`workers.runtime.logs`): `execution.started`, `execution.ended` (reached, stopped,
+aborted, duration), `execution.stop`, `execution.aborted` (its owner went away).
 """
 
 from __future__ import annotations
@@ -35,7 +37,8 @@ from workers.arm.proxy import ZenohArm
 from workers.control.executor import ExecutionResult, Executor, ExecutorConfig, WaypointResult
 from workers.control.motion_guard import GuardSpec, MotionGuard
 from workers.control.policy import Pose2ActPolicy
-from workers.runtime.lease import OWNER_PATTERN, OwnerWatch
+from workers.runtime import logs
+from workers.runtime.lease import OWNER_PATTERN, OwnerWatch, job_of
 from workers.runtime.node import WorkerNode
 
 log = logging.getLogger(__name__)
@@ -69,6 +72,12 @@ def _summary(w: WaypointResult) -> dict[str, object]:
         "orientation_error_deg": w.orientation_error_deg,
         "advanced_m": w.advanced_m,
         "contact": w.contact,
+        "rejected": w.rejected,
+        "refused": w.refused,
+        "clipped_steps": w.clipped_steps,
+        "rate_limited_steps": w.rate_limited_steps,
+        # per control step: the sensed error before it (m) and what the filter or guard did
+        "trace": [[round(float(t.position_error_m), 5), t.note] for t in w.trace],
     }
 
 
@@ -127,6 +136,16 @@ class ControlService:
                     body = {"arm_id": req.arm_id, **_summary(w)}
                     self._progress.put(pack("waypoint_progress", body))
 
+            logs.event(
+                log,
+                "execution.started",
+                arm=req.arm_id,
+                waypoints=len(wp),
+                feedforward=acts is not None,
+                guarded=guard is not None,
+                owner=req.owner,
+            )
+            t0 = time.monotonic()
             try:
                 if req.owner is not None:  # its token drops: stop now, send no more motion
                     what = f"the execution on arm {req.arm_id}"
@@ -157,8 +176,18 @@ class ControlService:
             "waypoints": [_summary(w) for w in result.waypoints],
         }
         if watch is not None and watch.lost:
-            log.warning("execution on arm %s aborted: owner %s went away", req.arm_id, req.owner)
             reply["aborted"] = f"its owner {req.owner} went away"
+        logs.event(
+            log,
+            "execution.ended",
+            logging.WARNING if "aborted" in reply else logging.INFO,
+            arm=req.arm_id,
+            reached=result.reached,
+            stopped=result.stopped,
+            steps=result.steps,
+            duration_s=round(time.monotonic() - t0, 3),
+            aborted=reply.get("aborted"),
+        )
         return pack("execution_result", reply)
 
     def stop(self, data: bytes) -> bytes:
@@ -168,12 +197,22 @@ class ControlService:
             executor = self._running.get(arm_id)
         if executor is not None:
             executor.stop()
+        logs.event(log, "execution.stop", arm=arm_id, was_running=executor is not None)
         return pack("stopped", {"arm_id": arm_id, "was_running": executor is not None})
 
 
 def _abort(arm: ZenohArm, executor: Executor, owner: str) -> None:
     """The owner went away: send no more motion, halt the execution at once and stop the arm
     until the motion in flight has answered (at most `ABORT_SETTLE_S`)."""
+    logs.event(
+        log,
+        "execution.aborted",
+        logging.WARNING,
+        arm=arm.arm_id,
+        owner=owner,
+        job_id=job_of(owner),
+        why="its owner token dropped",
+    )
     arm.refuse_motion(f"its owner {owner} went away")
     executor.stop()  # the executor ends at its next control step; the arm stops now
     deadline = time.monotonic() + ABORT_SETTLE_S

@@ -1,5 +1,6 @@
 """Calling workers: find the live ones of a kind through liveliness, call a verb with a
-timeout, and fail over to another live worker when one does not answer."""
+timeout, and fail over to another live worker when one does not answer. A call carries the
+caller's log context (job id, stage) as its query attachment (`workers.runtime.logs`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import zenoh
 
 from hyreach.errors import HyReachError
 from hyreach.wire import WireError, unpack
+from workers.runtime import logs
 from workers.runtime.node import token_key, verb_key
 
 
@@ -73,11 +75,11 @@ class WorkerClient:
                 f"no live {self.kind} worker (liveliness hyreach/workers/{self.kind}/*)"
             )
         start = next(self._rr) % len(ids)
-        tried = []
+        tried, carried = [], logs.attachment()
         for wid in ids[start:] + ids[:start]:
             tried.append(wid)
             for reply in self.session.get(
-                verb_key(self.kind, wid, verb), payload=payload, timeout=timeout
+                verb_key(self.kind, wid, verb), payload=payload, timeout=timeout, attachment=carried
             ):
                 if reply.ok is None:
                     continue

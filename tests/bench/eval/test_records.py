@@ -37,6 +37,30 @@ def test_record_from_a_failed_job():
     assert r.visible_pixels == 7 and r.rigid_objects == ["table"]
 
 
+def test_self_contact_comes_from_the_score_events():
+    spec = trial_plan(["open"], ["ours"], 1, 0)[0]
+    base = {"available": True, "rigid_contacts": 0, "soft_contacts": 0}
+    end = {**base, "phase": "end", "max_soft_links": 0, "rigid_objects": [], "soft_objects": []}
+    final = _ev(9, 6.5, "final", state="DONE", result={"sr_2cm": True, "rigid_contacts": 0})
+    events = [
+        _ev(1, 0.0, "state", state="EXECUTING"),
+        _ev(7, 6.1, "score", phase="executing", **base, self_contacts=1, self_pairs=["a-b"]),
+        _ev(8, 6.2, "score", **end, self_contacts=3, self_pairs=["a-b", "link_2-link_4"]),
+        final,
+    ]
+    r = record_from_events(spec, "arm0", "j", events, wall=7.0, started=0.0)
+    assert (r.self_contacts, r.self_contacts_exec) == (3, 2)
+    assert r.self_pairs == ["a-b", "link_2-link_4"]
+    line = TrialRecord.model_validate_json(r.model_dump_json())
+    assert line.self_contacts == 3 and line.self_contacts_exec == 2
+    # a gateway from before self-contact was scored: the fields stay unknown
+    old = [events[0], _ev(7, 6.1, "score", phase="executing", **base),
+           _ev(8, 6.2, "score", **end), final]  # fmt: skip
+    r = record_from_events(spec, "arm0", "j", old, wall=7.0, started=0.0)
+    assert (r.self_contacts, r.self_contacts_exec, r.self_pairs) == (None, None, [])
+    assert r.rigid_contacts_exec == 0
+
+
 def test_log_skips_a_torn_last_line(tmp_path):
     spec = trial_plan(["open"], ["ours"], 1, 0)[0]
     log = TrialLog(tmp_path)

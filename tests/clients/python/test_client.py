@@ -199,3 +199,68 @@ def test_events_outlast_a_gateway_outage(tmp_path: Path, hub: ZenohSettings) -> 
     with HyReachClient(url, KEY) as c, pytest.raises(GatewayError):
         list(c.events(job.id, deadline=2.0))
     assert 1.5 < time.time() - t0 < 6
+
+
+@contextmanager
+def dropping_handshakes(port: int) -> Iterator[list[float]]:
+    """A listener on 127.0.0.1:`port` that accepts each connection and closes it without an
+    answer, as a gateway killed (or shutting down) after the kernel accepted the connection;
+    yields the times it dropped one."""
+    listener = socket.socket()
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    listener.bind(("127.0.0.1", port))
+    listener.listen()
+    listener.settimeout(0.1)
+    dropped: list[float] = []
+    stop = threading.Event()
+
+    def serve() -> None:
+        while not stop.is_set():
+            try:
+                conn, _ = listener.accept()
+            except TimeoutError:
+                continue
+            conn.recv(4096)  # the handshake request, unanswered
+            conn.close()
+            dropped.append(time.time())
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield dropped
+    finally:
+        stop.set()
+        thread.join(5)
+        listener.close()
+
+
+@pytest.mark.timeout(120)
+def test_events_outlast_handshakes_cut_short(tmp_path: Path, hub: ZenohSettings) -> None:
+    """A handshake the server drops before answering (websockets' InvalidMessage) is one
+    more outage to wait out, not the end of the stream."""
+    settings = GatewaySettings(api_key=KEY, db_path=tmp_path / "jobs.db", zenoh=hub)
+    port = _port()
+    with serving(settings, port) as url, HyReachClient(url, KEY) as c:
+        job = c.reach("apple", arm_id="ghost")
+        n = c.wait(job.id, timeout=10).last_seq
+    done = threading.Event()
+    dropped: list[float] = []
+
+    def flaky_then_back() -> None:
+        with dropping_handshakes(port) as d:
+            time.sleep(3)
+            dropped.extend(d)
+        with serving(settings, port):
+            done.wait(60)
+
+    thread = threading.Thread(target=flaky_then_back, daemon=True)
+    thread.start()
+    time.sleep(0.5)
+    try:
+        with HyReachClient(url, KEY) as c:
+            events = list(c.events(job.id, deadline=30))
+    finally:
+        done.set()
+        thread.join(20)
+    assert dropped, "no handshake was dropped"
+    assert [e.seq for e in events] == list(range(1, n + 1)) and events[-1].type == "final"
