@@ -23,8 +23,6 @@ OWNERS = "hyreach/owners"
 OWNER_PATTERN = r"^hyreach/owners/[A-Za-z0-9_\-]{1,64}/[A-Za-z0-9_\-]{1,64}$"
 _OWNER = re.compile(OWNER_PATTERN)
 LIVE_CHECK_S = 1.0  # s: longest wait to see an owner's token up
-POLL_S = 0.5  # s between the liveliness queries that back the token's DELETE up
-POLL_MISSES = 2  # queries in a row that find no token: the owner is gone
 
 
 def owner_key(gateway_id: str, job_id: str) -> str:
@@ -51,13 +49,7 @@ def check_owner(value: object) -> str | None:
 
 class OwnerWatch:
     """Follows the liveliness token `key`; calls `on_lost()` once, on a thread of its own (so it
-    may call zenoh), when the token drops. Raises `BackendError` when the token is not up.
-
-    The token's DELETE is what normally says so (within milliseconds). It can fail to arrive:
-    the fault bench saw a watcher keep an owner whose gateway had been killed -9 for good (the
-    arm refused every later reach; once the arm moved on along the path for 10 s) while a
-    liveliness query no longer found the token. So the watch also queries the token every
-    `POLL_S` and counts it gone after `POLL_MISSES` queries in a row find nothing."""
+    may call zenoh), when the token drops. Raises `BackendError` when the token is not up."""
 
     def __init__(
         self, session: zenoh.Session, key: str, on_lost: Callable[[], None], what: str = ""
@@ -66,7 +58,6 @@ class OwnerWatch:
         self._fired = threading.Event()
         self._lock = threading.Lock()
         self._closed = self._ready = False
-        self._session, self._stop = session, threading.Event()  # the poll's, once ready
         # subscribe first, then ask: a token that drops in between is still seen dropping
         self._sub = session.liveliness().declare_subscriber(key, self._on_sample)
         alive, deadline = False, time.monotonic() + LIVE_CHECK_S
@@ -80,22 +71,6 @@ class OwnerWatch:
         if not self._ready:
             self.close()
             raise BackendError(f"owner {key} is not live; {what or 'motion'} refused")
-        self._poller = threading.Thread(target=self._poll, name="owner-poll", daemon=True)
-        self._poller.start()
-
-    def _poll(self) -> None:
-        """Query the token every `POLL_S`; `POLL_MISSES` answers in a row without it: lost."""
-        misses = 0
-        while not self._stop.wait(POLL_S) and not self._fired.is_set():
-            try:
-                replies = self._session.liveliness().get(self.key, timeout=LIVE_CHECK_S)
-                found = any(r.ok is not None for r in replies)
-            except Exception:  # a closed session: close() is on its way
-                return
-            misses = 0 if found else misses + 1
-            if misses >= POLL_MISSES:
-                self._lost("no liveliness query finds its token")
-                return
 
     @property
     def lost(self) -> bool:
@@ -103,19 +78,15 @@ class OwnerWatch:
         return self._fired.is_set()
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        if sample.kind == zenoh.SampleKind.DELETE:
-            self._lost("its token dropped")
-
-    def _lost(self, why: str) -> None:
+        if sample.kind != zenoh.SampleKind.DELETE:
+            return
         with self._lock:
             if self._fired.is_set():
                 return
             self._fired.set()
             run = self._ready and not self._closed
         if run:
-            log.warning(
-                "owner %s went away (%s): halting %s", self.key, why, self._what or "its motion"
-            )
+            log.warning("owner %s went away: halting %s", self.key, self._what or "its motion")
             threading.Thread(target=self._on_lost, name="owner-lost", daemon=True).start()
 
     def close(self) -> None:
@@ -124,5 +95,4 @@ class OwnerWatch:
             if self._closed:
                 return
             self._closed = True
-        self._stop.set()
         self._sub.undeclare()

@@ -1,7 +1,5 @@
-"""`OwnerWatch` over real zenoh: an owner whose token drops is lost at once; when the drop
-itself never reaches the watch (the fault bench saw an arm node keep a killed gateway's job as
-its holder for good), the watch's liveliness queries find the owner gone within about a
-second; an owner that stays up is never reported lost."""
+"""`OwnerWatch` over real zenoh: an owner whose token drops is lost at once (its DELETE); an
+owner that stays up is never reported lost, and a closed watch reports nothing."""
 
 from __future__ import annotations
 
@@ -10,10 +8,11 @@ import time
 
 import pytest
 
-from workers.runtime.lease import POLL_MISSES, POLL_S, OwnerWatch, owner_key
+from workers.runtime.lease import OwnerWatch, owner_key
 from workers.runtime.session import open_session
 
 pytestmark = pytest.mark.timeout(60)
+SOON = 0.5  # s: a DELETE arrives within milliseconds on loopback
 
 
 @pytest.fixture()
@@ -33,25 +32,8 @@ def test_a_dropped_token_is_lost_at_once(sessions) -> None:
     watch = OwnerWatch(watcher, key, lost.set, "test")
     t0 = time.monotonic()
     token.undeclare()
-    assert lost.wait(POLL_S)  # the DELETE, before any query could tell
-    assert watch.lost and time.monotonic() - t0 < POLL_S
-    watch.close()
-
-
-def test_a_missed_drop_is_found_by_the_queries(sessions) -> None:
-    owner, watcher = sessions
-    key = owner_key("gw", "job2")
-    token = owner.liveliness().declare_token(key)
-    lost = threading.Event()
-    watch = OwnerWatch(watcher, key, lost.set, "test")
-    watch._sub.undeclare()  # the DELETE will not reach this watch
-    watch._sub = watcher.liveliness().declare_subscriber("test/nothing", lambda _: None)
-    time.sleep(2 * POLL_S)
-    assert not lost.is_set()  # up: the queries find it
-    t0 = time.monotonic()
-    token.undeclare()
-    assert lost.wait(10), "the queries did not find the owner gone"
-    assert time.monotonic() - t0 < (POLL_MISSES + 2) * POLL_S + 1.0
+    assert lost.wait(SOON)
+    assert watch.lost and time.monotonic() - t0 < SOON
     watch.close()
 
 
@@ -61,7 +43,7 @@ def test_an_owner_that_stays_up_is_never_lost(sessions) -> None:
     token = owner.liveliness().declare_token(key)
     lost = threading.Event()
     watch = OwnerWatch(watcher, key, lost.set, "test")
-    assert not lost.wait(6 * POLL_S)
+    assert not lost.wait(6 * SOON)
     watch.close()
     token.undeclare()
-    assert not lost.wait(2 * POLL_S)  # closed: on_lost is never called afterwards
+    assert not lost.wait(2 * SOON)  # closed: on_lost is never called afterwards
