@@ -19,7 +19,7 @@ from server.orchestrator.pictures import path_picture
 from server.orchestrator.planning import plan_reach
 from server.orchestrator.scoring import Scorer
 from server.orchestrator.sensing import Scene, detect, explore, find_goal, reconstruct
-from server.orchestrator.verify import final_check, perceived_gap
+from server.orchestrator.verify import Verdict, final_check, perceived_gap
 from server.schemas import ReachResult
 from workers.control.motion_guard import GuardSpec
 from workers.perception.messages import MAX_VIEWS, DetectionReply, Target
@@ -116,16 +116,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
     plan, detection, cand = await plan_looking(ctx, arm, scene, detection)
     assert scene.grid is not None and detection.target is not None
     ended = await _follow(ctx, arm, scene, scorer, plan, cand, detection)
-    check = await final_check(
-        ctx,
-        arm,
-        detection.target,
-        ended.p_tip,
-        ended.stopped,
-        ended.tip_error,
-        scene.grid,
-        plan.waypoints[-1:-4:-1],  # the plan's last configurations, last first
-    )
+    check = await _check(ctx, arm, scene, detection, plan, ended)
     for round_ in range(ctx.request.options.correction_rounds):
         fix = (
             None
@@ -147,16 +138,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
         detection = fix.detection
         assert detection.target is not None
         ended = await _follow(ctx, arm, scene, scorer, plan, cand, detection)
-        check = await final_check(
-            ctx,
-            arm,
-            detection.target,
-            ended.p_tip,
-            ended.stopped,
-            ended.tip_error,
-            scene.grid,
-            plan.waypoints[-1:-4:-1],
-        )
+        check = await _check(ctx, arm, scene, detection, plan, ended)
     spent = 0.0 if scorer is None else scorer.seconds
     ctx.timings["total"] = round(time.perf_counter() - t0 - spent, 4)
     assert detection.target is not None
@@ -188,6 +170,29 @@ class Ended:
     tip_error: float
     stopped: bool
     waypoints: int
+
+
+async def _check(
+    ctx: JobContext,
+    arm: ArmLink,
+    scene: Scene,
+    detection: DetectionReply,
+    plan: Plan,
+    ended: Ended,
+) -> Verdict:
+    """The final check of the reach that followed `plan` and `ended` there."""
+    assert detection.target is not None
+    retreat = plan.waypoints[-1:-4:-1]  # the plan's last configurations, last first
+    return await final_check(
+        ctx,
+        arm,
+        detection.target,
+        ended.p_tip,
+        ended.stopped,
+        ended.tip_error,
+        scene.grid,
+        retreat,
+    )
 
 
 async def _follow(
