@@ -15,9 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
-
 from hyreach.scoring import ContactTally
 
 SAMPLE_EVERY = 10  # physics steps (10 ms at the default 1 ms step)
@@ -51,8 +48,6 @@ class SelfPairs:
     b: tuple[int, ...]
     names: tuple[str, ...]
     links: tuple[int, ...]  # the links in some pair, for their AABBs
-    _ia: NDArray[np.int64]  # positions of a[k] and b[k] in `links`
-    _ib: NDArray[np.int64]
 
     @classmethod
     def of_arm(cls, pb: Any, arm_id: int, soft_links: set[int], names: dict[int, str]) -> SelfPairs:
@@ -85,15 +80,11 @@ class SelfPairs:
                 if (soft_p and pq == carrier) or (soft_q and pp == carrier):
                     continue
                 pairs.append((p, q))
-        links = tuple(sorted({k for pair in pairs for k in pair}))
-        at = {k: i for i, k in enumerate(links)}
         return cls(
             a=tuple(p for p, _ in pairs),
             b=tuple(q for _, q in pairs),
             names=tuple(f"{names.get(p, p)}-{names.get(q, q)}" for p, q in pairs),
-            links=links,
-            _ia=np.array([at[p] for p, _ in pairs], dtype=np.int64),
-            _ib=np.array([at[q] for _, q in pairs], dtype=np.int64),
+            links=tuple(sorted({k for pair in pairs for k in pair})),
         )
 
     def touching(self, pb: Any, arm_id: int) -> list[int]:
@@ -101,20 +92,17 @@ class SelfPairs:
         asked only for the pairs whose AABBs overlap (each AABB holds its link's shape)."""
         if not self.a:
             return []
-        box = np.array([pb.getAABB(arm_id, k) for k in self.links])  # (L, 2, 3)
-        lo, hi = box[:, 0], box[:, 1]
-        near = np.all((lo[self._ia] <= hi[self._ib]) & (lo[self._ib] <= hi[self._ia]), axis=1)
+        # plain Python, not numpy: numpy's fancy indexing lets go of the GIL for an instant,
+        # and at every sample that starved a thread calling stop() for up to 0.2 s
+        box = {k: pb.getAABB(arm_id, k) for k in self.links}
         return [
-            int(k)
-            for k in np.flatnonzero(near)
-            if any(
+            k
+            for k, (p, q) in enumerate(zip(self.a, self.b, strict=True))
+            if all(box[p][0][i] <= box[q][1][i] and box[q][0][i] <= box[p][1][i] for i in range(3))
+            and any(
                 c[8] <= 0
                 for c in pb.getClosestPoints(
-                    bodyA=arm_id,
-                    bodyB=arm_id,
-                    distance=0.0,
-                    linkIndexA=self.a[k],
-                    linkIndexB=self.b[k],
+                    bodyA=arm_id, bodyB=arm_id, distance=0.0, linkIndexA=p, linkIndexB=q
                 )
             )
         ]
