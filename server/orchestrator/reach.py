@@ -182,7 +182,7 @@ async def _check(
 ) -> Verdict:
     """The final check of the reach that followed `plan` and `ended` there."""
     assert detection.target is not None
-    retreat = plan.waypoints[-1:-4:-1]  # the plan's last configurations, last first
+    retreat = plan.waypoints[-1:-7:-1]  # the plan's last configurations, last first
     return await final_check(
         ctx,
         arm,

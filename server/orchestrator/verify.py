@@ -285,28 +285,53 @@ def _back_route(
     u_end: Array,
     T_world_tip: Array,
     retreat: Array | None,
-) -> list[Array]:
+) -> tuple[list[Array], str]:
     """The configurations (each (9,)) to move through to view B, every move clear in `grid`
-    (`_clear_move`): the farthest straight back-off along the tip axis (`BACKOFFS_M`) that is,
-    else back along the plan (`retreat` (R, 9): its last configurations, last first: the
-    planner certified the edges between them, and the arm came from the first); then, when
-    clear, the camera turned towards the goal (`_look_at_goal`); [] when there is neither
-    (view F alone decides)."""
+    (`_clear_move`), and how they were chosen (for the evidence): the farthest straight
+    back-off along the tip axis (`BACKOFFS_M`) that is, else back along the plan (`retreat`
+    (R, 9): its last configurations, last first: the planner certified the edges between
+    them, and the arm came from the first) until the camera is `BACKOFF_M` off the goal's
+    surface (`retreat_route`); then, when clear, the camera turned towards the goal
+    (`_look_at_goal`); [] when there is neither (view F alone decides)."""
     route: list[Array] = []
+    tried: list[str] = []
     for distance in BACKOFFS_M:
         u = backoff_actuation(u_end, T_world_tip, distance, DEFAULT_ARM)
-        if u is not None and (grid is None or _clear_move(ctx, grid, target, u_end, u)):
-            route = [u]
+        if u is None:
+            tried.append(f"{100 * distance:g} cm: no joint solution")
+        elif grid is not None and not _clear_move(ctx, grid, target, u_end, u):
+            tried.append(f"{100 * distance:g} cm: not clear in the grid")
+        else:
+            route, how = [u], f"straight back {100 * distance:g} cm"
             break
     if not route and retreat is not None and len(retreat) >= 2:
         # the first leg retraces the closed loop's last corrections and the guarded approach
         # (the arm just came that way, within a few mm and a few tenths of a radian); the rest
         # are the plan's own certified edges
-        route = [np.asarray(u, float) for u in retreat]
-    if route:
-        look = _look_at_goal(ctx, grid, target, route[-1])
-        if look is not None:
-            route.append(look)
+        route = retreat_route(retreat, np.asarray(target.position, float), target.radius)
+        how = f"back along the plan, {len(route)} configurations"
+    if not route:
+        return [], "none (" + "; ".join(tried) + ")"
+    if tried:
+        how += " (straight " + "; ".join(tried) + ")"
+    look = _look_at_goal(ctx, grid, target, route[-1])
+    if look is not None:
+        route.append(look)
+        how += ", turned to the goal"
+    return route, how
+
+
+def retreat_route(retreat: Array, centre: Array, radius: float) -> list[Array]:
+    """The leading configurations of `retreat` (R, 9) to back through for view B: up to the
+    first (from the second on) whose model camera is `BACKOFF_M` or more off the goal sphere
+    (`centre` (3,) m, `radius` m), all of them when none is. Farther back, the path's own
+    turns and the clutter it wound through hide the goal from the camera."""
+    route: list[Array] = []
+    for u in retreat:
+        route.append(np.asarray(u, float))
+        cam = camera_of(route[-1], DEFAULT_ARM)[0, :3, 3]
+        if len(route) >= 2 and float(np.linalg.norm(cam - centre)) - radius >= BACKOFF_M:
+            break
     return route
 
 
@@ -343,7 +368,7 @@ async def _check(
     final: CameraView = await arm.run("capture")
     views = [final]
     back_tip = None
-    route = _back_route(ctx, grid, target, u_end, np.asarray(pose.T_world_tip), retreat)
+    route, how = _back_route(ctx, grid, target, u_end, np.asarray(pose.T_world_tip), retreat)
     if route:
         try:
             for u in route:
@@ -370,6 +395,7 @@ async def _check(
         cameras=[v.T_world_cam[:3, 3] for v in views],
         surface=np.asarray(target.surface, float).reshape(-1, 3),
     )
+    verdict.evidence["back_route"] = how
     verdict.evidence["backoff_m"] = (
         None if back_tip is None else float(np.linalg.norm(back_tip - np.asarray(p_tip, float)))
     )
@@ -383,4 +409,5 @@ __all__ = [
     "assess",
     "backoff_actuation",
     "final_check",
+    "retreat_route",
 ]

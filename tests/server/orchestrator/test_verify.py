@@ -8,7 +8,14 @@ from hypothesis import strategies as st
 from hyreach import DEFAULT_ARM
 from hyreach.backbone import tip_pose
 from hyreach.state import CameraView
-from server.orchestrator.verify import SUCCESS_TOLERANCE_M, assess, backoff_actuation
+from server.orchestrator.verify import (
+    BACKOFF_M,
+    SUCCESS_TOLERANCE_M,
+    assess,
+    backoff_actuation,
+    retreat_route,
+)
+from workers.perception.exploration import camera_of
 from workers.perception.sight_messages import ViewSighting
 
 CAM = DEFAULT_ARM.camera
@@ -176,3 +183,20 @@ def test_a_non_round_goal_is_ranged_to_its_surface_points():
         assert v.reached is reached
         assert abs(v.evidence["surface_gap_m"] - off) < 1e-9
         assert v.evidence["gap_to"] == "surface points"
+
+
+def test_backing_off_along_the_plan_stops_once_the_camera_is_clear_of_the_goal():
+    """View B from the plan's configurations: back only as far as the first one whose camera
+    is BACKOFF_M off the goal (farther back the path's turns hide the goal), never the end
+    configuration alone, all of them when none is far enough."""
+    steps = [HOME + np.r_[0.0, -0.03 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0] for k in range(6)]
+    cams = camera_of(np.array(steps), DEFAULT_ARM)[:, :3, 3]
+    radius = 0.03
+    goal = cams[0] + radius * (cams[0] - cams[1]) / np.linalg.norm(cams[0] - cams[1])
+    gaps = np.linalg.norm(cams - goal, axis=1) - radius
+    assert gaps[0] < 0.01 and gaps[-1] > BACKOFF_M  # the camera on the goal, then backing off
+    route = retreat_route(np.array(steps), goal, radius)
+    first_clear = int(np.argmax(gaps[1:] >= BACKOFF_M)) + 1
+    assert len(route) == first_clear + 1 >= 2
+    np.testing.assert_allclose(route, steps[: first_clear + 1])
+    assert len(retreat_route(np.array(steps), goal, radius=1.0)) == len(steps)
