@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from hyreach.arm_description import DEFAULT_ARM, N_JOINTS, ArmDescription
+from hyreach.backbone import tip_pose
 from hyreach.errors import HyReachError
 from hyreach.occupancy import OccupancyGrid
 from hyreach.rigid_fk import rigid_fk
@@ -278,6 +279,28 @@ def _clear_move(
     return bool(ok[0])
 
 
+def _straight_back(
+    ctx: JobContext,
+    grid: OccupancyGrid | None,
+    target: Target,
+    u_from: Array,
+    T_world_tip: Array,
+    tried: list[str],
+) -> tuple[Array, float] | None:
+    """The farthest straight back-off (`BACKOFFS_M`) from `u_from` (9,) along the tip axis of
+    `T_world_tip` (4, 4) that is clear in `grid`, with its distance (m); None, with the reasons
+    appended to `tried`, when none is."""
+    for distance in BACKOFFS_M:
+        u = backoff_actuation(u_from, T_world_tip, distance, DEFAULT_ARM)
+        if u is None:
+            tried.append(f"{100 * distance:g} cm: no joint solution")
+        elif grid is not None and not _clear_move(ctx, grid, target, u_from, u):
+            tried.append(f"{100 * distance:g} cm: not clear in the grid")
+        else:
+            return u, distance
+    return None
+
+
 def _back_route(
     ctx: JobContext,
     grid: OccupancyGrid | None,
@@ -288,37 +311,45 @@ def _back_route(
 ) -> tuple[list[Array], str]:
     """The configurations (each (9,)) to move through to view B, every move clear in `grid`
     (`_clear_move`), and how they were chosen (for the evidence): the farthest straight
-    back-off along the tip axis (`BACKOFFS_M`) that is, else back along the plan (`retreat`
+    back-off along the tip axis (`BACKOFFS_M`) that is; else back along the plan (`retreat`
     (R, 9): its last configurations, last first: the planner certified the edges between
-    them, and the arm came from the first) until the camera is `BACKOFF_M` off the goal's
-    surface (`retreat_route`); then, when clear, the camera turned towards the goal
-    (`_look_at_goal`); [] when there is neither (view F alone decides)."""
-    route: list[Array] = []
+    them, and the arm came from the first) until a straight back-off from one of them is clear
+    or the camera is `BACKOFF_M` off the goal's surface (`retreat_route`); then, when clear,
+    the camera turned towards the goal (`_look_at_goal`); [] when there is neither (view F
+    alone decides)."""
     tried: list[str] = []
-    for distance in BACKOFFS_M:
-        u = backoff_actuation(u_end, T_world_tip, distance, DEFAULT_ARM)
-        if u is None:
-            tried.append(f"{100 * distance:g} cm: no joint solution")
-        elif grid is not None and not _clear_move(ctx, grid, target, u_end, u):
-            tried.append(f"{100 * distance:g} cm: not clear in the grid")
-        else:
-            route, how = [u], f"straight back {100 * distance:g} cm"
-            break
-    if not route and retreat is not None and len(retreat) >= 2:
+    straight = _straight_back(ctx, grid, target, u_end, T_world_tip, tried)
+    route: list[Array] = []
+    how = "none"
+    if straight is not None:
+        route, how = [straight[0]], f"straight back {100 * straight[1]:g} cm"
+    elif retreat is not None and len(retreat) >= 2:
         # the first leg retraces the closed loop's last corrections and the guarded approach
         # (the arm just came that way, within a few mm and a few tenths of a radian); the rest
-        # are the plan's own certified edges
-        route = retreat_route(retreat, np.asarray(target.position, float), target.radius)
-        how = f"back along the plan, {len(route)} configurations"
-    if not route:
-        return [], "none (" + "; ".join(tried) + ")"
+        # are the plan's own certified edges. A straight back-off from the plan's end keeps
+        # the camera on the goal (the end faces it); the earlier ones look along the path.
+        along = retreat_route(retreat, np.asarray(target.position, float), target.radius)
+        how = f"back along the plan, {len(along)} configurations"
+        for k, u in enumerate(along):
+            route.append(u)
+            if k == len(along) - 1:
+                break
+            straight = _straight_back(
+                ctx, grid, target, u, tip_pose(u[None], DEFAULT_ARM)[0], tried
+            )
+            if straight is not None:
+                route.append(straight[0])
+                how = f"back along the plan, {k + 1} configurations, then straight back "
+                how += f"{100 * straight[1]:g} cm"
+                break
     if tried:
-        how += " (straight " + "; ".join(tried) + ")"
-    look = _look_at_goal(ctx, grid, target, route[-1])
+        how += " (straight back-offs refused: " + "; ".join(tried) + ")"
+    if not route:
+        return [], how
+    look, looked = _look_at_goal(ctx, grid, target, route[-1])
     if look is not None:
         route.append(look)
-        how += ", turned to the goal"
-    return route, how
+    return route, f"{how}; {looked}"
 
 
 def retreat_route(retreat: Array, centre: Array, radius: float) -> list[Array]:
@@ -337,21 +368,23 @@ def retreat_route(retreat: Array, centre: Array, radius: float) -> list[Array]:
 
 def _look_at_goal(
     ctx: JobContext, grid: OccupancyGrid | None, target: Target, u: Array
-) -> Array | None:
+) -> tuple[Array | None, str]:
     """Actuations (9,) that turn the camera at `u` (9,) towards the perceived goal, keeping its
     position (the joints only), when it looks more than `LOOK_MIN_DEG` away from it and the move
-    is clear in `grid`; None otherwise (a path's earlier configurations look along the path)."""
+    is clear in `grid`; else None (a path's earlier configurations look along the path). With
+    what was done or why not (for the evidence)."""
     T = camera_of(u, DEFAULT_ARM)[0]
     to_goal = np.asarray(target.position, float) - T[:3, 3]
     angle = np.degrees(np.arccos(np.clip(T[:3, 2] @ to_goal / np.linalg.norm(to_goal), -1, 1)))
     if angle < LOOK_MIN_DEG:
-        return None
+        return None, f"facing the goal ({angle:.0f} deg off)"
     turned, residual = look_ik(u, T[:3, 3], np.asarray(target.position, float), DEFAULT_ARM)
-    if residual > 0.01 or np.abs(turned - u)[:N_JOINTS].max() > MAX_BACKOFF_JOINT_RAD:
-        return None
+    turn = float(np.abs(turned - u)[:N_JOINTS].max())
+    if residual > 0.01 or turn > MAX_BACKOFF_JOINT_RAD:
+        return None, f"{angle:.0f} deg off, no turn (residual {residual:.3f}, {turn:.2f} rad)"
     if grid is not None and not _clear_move(ctx, grid, target, u, turned):
-        return None
-    return turned
+        return None, f"{angle:.0f} deg off, the turn is not clear in the grid"
+    return turned, f"turned {angle:.0f} deg to the goal"
 
 
 async def _check(
