@@ -12,6 +12,9 @@ Two things a refusal can show (`server.orchestrator.verify`), each from sensed d
 - the sensed tip ended more than `SUCCESS_TOLERANCE_M` from the plan's end (a touch deflected
   the soft segment): the same goal is planned to again from where the arm is.
 
+When the end pose is not feasible in the grid for the new goal (the soft segment pressed into
+leaves the old goal's carve had freed), the arm first backs along the plan it followed, last
+configuration first, to the first one that is (`correction_start`), and plans from there.
 The new plan is executed with the same guard and guarded approach, and the final check runs
 again; the reach ends with that verdict. Nothing here reads the simulator's truth."""
 
@@ -27,10 +30,12 @@ from hyreach.se3 import Array
 from server.orchestrator.verify import SUCCESS_TOLERANCE_M, Verdict, round_goal
 from workers.perception.goal import NEAR_STANDOFF, TOUCH_STANDOFF
 from workers.perception.messages import DetectionReply
+from workers.planning.checker import FeasibilityChecker
 
 RELOCATE_M = 0.01  # m: a sighted centre this far from the perceived one moves the goal
 MAX_RELOCATE_M = 0.08  # m: farther than this the sighting is of something else; not used
 CANDIDATES = 4  # per stand-off set, as perception's detect replies
+MAX_BACK = 6  # the followed plan's configurations the arm may back through before replanning
 
 
 @dataclass(frozen=True)
@@ -96,4 +101,29 @@ def correction(
     return None
 
 
-__all__ = ["MAX_RELOCATE_M", "RELOCATE_M", "Correction", "correction"]
+def correction_start(
+    checker: FeasibilityChecker, here: Array, waypoints: Array, most: int = MAX_BACK
+) -> list[Array] | None:
+    """The configurations (each (9,)) to back through before planning the correction from
+    `here` (9,): [] when `here` is feasible for `checker`; else the followed plan's
+    `waypoints` (W, 9), last first, up to the first feasible one (the arm came that way,
+    the planner certified the edges between them), at most `most` of them; None when none
+    of those is feasible."""
+    if checker.feasible(np.asarray(here, float)[None])[0]:
+        return []
+    route: list[Array] = []
+    for u in np.asarray(waypoints, float)[::-1][:most]:
+        route.append(u)
+        if checker.feasible(u[None])[0]:
+            return route
+    return None
+
+
+__all__ = [
+    "MAX_BACK",
+    "MAX_RELOCATE_M",
+    "RELOCATE_M",
+    "Correction",
+    "correction",
+    "correction_start",
+]

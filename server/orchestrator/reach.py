@@ -13,13 +13,13 @@ from hyreach.goals import GoalCandidate
 from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
 from server.orchestrator.context import ARM, ArmLink, JobContext, NoPlanError, ReachFailedError
-from server.orchestrator.correcting import correction
+from server.orchestrator.correcting import correction, correction_start
 from server.orchestrator.executing import execute
 from server.orchestrator.pictures import path_picture
 from server.orchestrator.planning import plan_reach
 from server.orchestrator.scoring import Scorer
 from server.orchestrator.sensing import Scene, detect, explore, find_goal, reconstruct
-from server.orchestrator.verify import Verdict, final_check, perceived_gap
+from server.orchestrator.verify import Verdict, final_check, job_checker, perceived_gap
 from server.schemas import ReachResult
 from workers.control.motion_guard import GuardSpec
 from workers.perception.messages import MAX_VIEWS, DetectionReply, Target
@@ -127,9 +127,28 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
         )
         if fix is None:
             break
-        ctx.emit("correcting", round=round_ + 1, why=fix.why, moved_m=fix.moved_m)
         js = await arm.run("joint_state")
         here = np.r_[js.positions, js.pressures].astype(float)
+        assert fix.detection.target is not None
+        back = correction_start(
+            job_checker(ctx, scene.grid, fix.detection.target), here, plan.waypoints
+        )
+        ctx.emit(
+            "correcting",
+            round=round_ + 1,
+            why=fix.why,
+            moved_m=fix.moved_m,
+            backed_through=None if back is None else len(back),
+        )
+        if back is None:
+            why = "the end pose is not clear in the grid, nor any of the plan's last ones"
+            ctx.emit("correction_failed", round=round_ + 1, reason=why)
+            break
+        if back:  # back the way the arm came, to a start the planner accepts
+            for u in back:
+                await arm.run("actuate", u)
+            js = await arm.run("joint_state")
+            here = np.r_[js.positions, js.pressures].astype(float)
         try:
             plan, cand = await plan_reach(ctx, scene.grid, here, fix.detection)
         except ReachFailedError as exc:  # the first verdict stands

@@ -41,6 +41,7 @@ from workers.perception.detection.query import parse_query
 from workers.perception.exploration import camera_of, look_ik
 from workers.perception.messages import Target
 from workers.perception.sight_messages import ViewSighting, decode_sighting, encode_sight_request
+from workers.planning.checker import FeasibilityChecker
 from workers.planning.planner import make_checker
 from workers.planning.problem import PlannerSettings
 
@@ -262,20 +263,24 @@ async def final_check(
     return verdict
 
 
-def _clear_move(
-    ctx: JobContext, grid: OccupancyGrid, target: Target, u_from: Array, u_to: Array
-) -> bool:
-    """Whether the straight move u_from -> u_to (9,) keeps the planner's needs in `grid` for the
-    job's method and tau (the rigid links clear, the soft segment within tau; the goal object
-    carved as the planner carves it, since the tip starts on it), certified along the edge by
-    the planner's own checker."""
+def job_checker(ctx: JobContext, grid: OccupancyGrid, target: Target) -> FeasibilityChecker:
+    """The planner's checker for this job in `grid`: its method and tau (the rigid links clear,
+    the soft segment within tau), the goal object carved as the planner carves it (the tip
+    ends on it)."""
     opts = ctx.request.options
     settings = PlannerSettings(method=opts.method, tau=opts.tau)
     carve = [
         (np.asarray(target.position, float), target.radius + settings.carve_margin, target.radius)
     ]
-    checker = make_checker(grid, DEFAULT_ARM, settings, carve)
-    ok, _ = checker.edges(u_from[None], u_to[None], np.array([16]))
+    return make_checker(grid, DEFAULT_ARM, settings, carve)
+
+
+def _clear_move(
+    ctx: JobContext, grid: OccupancyGrid, target: Target, u_from: Array, u_to: Array
+) -> bool:
+    """Whether the straight move u_from -> u_to (9,) keeps the planner's needs in `grid`
+    (`job_checker`), certified along the edge by the planner's own checker."""
+    ok, _ = job_checker(ctx, grid, target).edges(u_from[None], u_to[None], np.array([16]))
     return bool(ok[0])
 
 
@@ -442,5 +447,6 @@ __all__ = [
     "assess",
     "backoff_actuation",
     "final_check",
+    "job_checker",
     "retreat_route",
 ]

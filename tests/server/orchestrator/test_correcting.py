@@ -6,10 +6,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from hyreach.occupancy import FREE, OccupancyGrid
-from server.orchestrator.correcting import MAX_RELOCATE_M, RELOCATE_M, correction
+from hyreach import DEFAULT_ARM
+from hyreach.backbone import tip_pose
+from hyreach.occupancy import FREE, OCCUPIED, OccupancyGrid
+from server.orchestrator.correcting import (
+    MAX_RELOCATE_M,
+    RELOCATE_M,
+    correction,
+    correction_start,
+)
 from server.orchestrator.verify import Verdict
 from workers.perception.messages import DetectionReply, Target
+from workers.planning.planner import make_checker
+from workers.planning.problem import PlannerSettings
 
 GRID = OccupancyGrid.empty(np.array([-0.45, -0.65, -0.04]), np.array([1.2, 0.65, 1.0]), 0.01, FREE)
 PERCEIVED = np.array([0.80, 0.0, 0.20])
@@ -75,3 +84,28 @@ def _detection_candidates():
     from hyreach.approach import approach_candidates
 
     return approach_candidates(GRID, PERCEIVED, 0.03, TIP, 2, standoff=0.01)
+
+
+def test_a_correction_from_a_pose_in_contact_first_backs_along_the_followed_plan():
+    """The end pose's soft segment pressed into something (infeasible at tau 0): the arm backs
+    through the followed plan's configurations, last first, to the first feasible one; from a
+    feasible end pose it does not move; with everything behind it blocked it is refused."""
+    home = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0.0, 0.0, 0.0, 0.0])
+    plan = np.array(
+        [home + np.r_[0.0, 0.08 * k, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0] for k in range(5)]
+    )
+    tips = tip_pose(plan, DEFAULT_ARM)[:, :3, 3]
+    assert np.linalg.norm(tips[-1] - tips[-3]) > 0.06  # the plan moves the tip
+    grid = OccupancyGrid(GRID.states.copy(), GRID.origin, GRID.voxel)
+    centres = grid.centers(np.indices(grid.shape).reshape(3, -1).T)
+    near_end = np.linalg.norm(centres - tips[-1], axis=1) < 0.04
+    grid.states.reshape(-1)[near_end] = OCCUPIED
+    checker = make_checker(grid, DEFAULT_ARM, PlannerSettings(method="ours", tau=0))
+    feasible = checker.feasible(plan)
+    assert not feasible[-1] and feasible[0]
+    route = correction_start(checker, plan[-1], plan)
+    assert route is not None and len(route) >= 2
+    np.testing.assert_allclose(route, plan[::-1][: len(route)])
+    assert checker.feasible(route[-1][None])[0] and not checker.feasible(np.array(route[:-1])).any()
+    assert correction_start(checker, plan[0], plan) == []
+    assert correction_start(checker, plan[-1], plan[-1:]) is None
