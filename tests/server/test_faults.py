@@ -25,11 +25,6 @@ def rig(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
         yield r
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="open bug (docs/ZENOH.md): in about 1 of 10 gateway kills the arm node misses that "
-    "the dead job's owner token is gone and keeps it as holder, so the next reach is refused",
-)
 def test_kill_9_of_the_gateway_mid_path_halts_the_arm_and_loses_nothing(rig: Rig) -> None:
     audit = StoreAudit(rig.client)
     rec = run_fault(rig, audit, "gateway", 0)

@@ -52,7 +52,7 @@ from workers.arm.messages import (
     unpack_truth_request,
 )
 from workers.runtime import logs
-from workers.runtime.lease import OwnerWatch, check_owner, job_of
+from workers.runtime.lease import OwnerWatch, check_owner, job_of, owner_live
 from workers.runtime.node import WorkerNode
 
 log = logging.getLogger(__name__)
@@ -152,17 +152,26 @@ class ArmService:
 
     def acquire(self, data: bytes) -> bytes:
         """Make the request's owner the holder (it must be live). Refused while another live
-        owner holds the arm; one whose token is gone is replaced."""
+        owner holds the arm; one whose token is gone is replaced (its DELETE seen, or, should
+        it have been missed, no liveliness query finding the token for a second,
+        `lease.LIVE_CHECK_S`: its motion is stopped first, as when the DELETE comes)."""
         owner = check_owner(expect(data, "acquire")[0].get("owner"))
         if owner is None:
             raise WireError("acquire needs 'owner': an owner key")
         if self.session is None:
             raise BackendError(f"arm {self.arm_id}: acquire needs a node on a zenoh session")
         with self._lease:
-            if owner in self._ended:
-                raise BackendError(
-                    f"arm {self.arm_id}: the lease of {owner} {self._ended[owner]}; acquire refused"
-                )
+            self._check_acquire(owner)
+            if self._holder == owner:
+                return pack("held", {"arm_id": self.arm_id, "holder": owner})
+            held = self._holder if self._watch is not None and not self._watch.lost else None
+        if held is not None and not owner_live(self.session, held):
+            # its DELETE never reached this node (seen about once in ten kills of a gateway):
+            # a second of liveliness queries finding no token is the same news, later
+            logs.event(log, "arm.owner_stale", logging.WARNING, arm=self.arm_id, owner=held)
+            self._owner_lost(held)
+        with self._lease:
+            self._check_acquire(owner)
             if self._holder == owner:
                 return pack("held", {"arm_id": self.arm_id, "holder": owner})
             if self._holder is not None and self._watch is not None and not self._watch.lost:
@@ -179,6 +188,13 @@ class ArmService:
             self._holder = owner
         logs.event(log, "arm.acquired", arm=self.arm_id, owner=owner, job_id=job_of(owner))
         return pack("held", {"arm_id": self.arm_id, "holder": owner})
+
+    def _check_acquire(self, owner: str) -> None:
+        """Refuse `owner`'s acquire when its lease already ended; call with `_lease` held."""
+        if owner in self._ended:
+            raise BackendError(
+                f"arm {self.arm_id}: the lease of {owner} {self._ended[owner]}; acquire refused"
+            )
 
     def release(self, data: bytes) -> bytes:
         """Give the arm back (the holder only). With `wait_s` > 0, once no motion is in

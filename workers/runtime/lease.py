@@ -47,6 +47,19 @@ def check_owner(value: object) -> str | None:
     return value
 
 
+def owner_live(session: zenoh.Session, key: str, within_s: float = LIVE_CHECK_S) -> bool:
+    """Whether a liveliness query on `session` sees token `key` up within `within_s` s
+    (asked again every 20 ms: a token just declared may be en route)."""
+    deadline = time.monotonic() + within_s
+    while True:
+        replies = session.liveliness().get(key, timeout=within_s)
+        if any(r.ok is not None for r in replies):
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.02)
+
+
 class OwnerWatch:
     """Follows the liveliness token `key`; calls `on_lost()` once, on a thread of its own (so it
     may call zenoh), when the token drops. Raises `BackendError` when the token is not up."""
@@ -60,12 +73,7 @@ class OwnerWatch:
         self._closed = self._ready = False
         # subscribe first, then ask: a token that drops in between is still seen dropping
         self._sub = session.liveliness().declare_subscriber(key, self._on_sample)
-        alive, deadline = False, time.monotonic() + LIVE_CHECK_S
-        while not alive and time.monotonic() < deadline:  # a token just declared may be en route
-            replies = session.liveliness().get(key, timeout=LIVE_CHECK_S)
-            alive = any(r.ok is not None for r in replies)
-            if not alive:
-                time.sleep(0.02)
+        alive = owner_live(session, key)
         with self._lock:
             self._ready = alive and not self._fired.is_set()
         if not self._ready:

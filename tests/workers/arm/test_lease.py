@@ -157,3 +157,49 @@ def test_motion_from_a_non_holder_is_refused_until_release(
         del tokens
         for s in (cli_s, owner_s, node_s):
             s.close()
+
+
+def test_a_holder_whose_token_drop_was_missed_is_replaced_at_the_next_acquire(
+    hub: tuple[zenoh.Session, ZenohSettings],
+) -> None:
+    """The node's watch misses the holder's DELETE (its subscriber gone, as the DELETE is lost
+    in about one gateway kill in ten): the next owner's acquire finds by liveliness query that
+    the old token is down and takes the arm; a live holder is still not displaced."""
+    _, settings = hub
+    node_s, owner_s, cli_s = (open_session(settings) for _ in range(3))
+    backend = make_backend("planar")
+    backend.reset("open", 0)
+    served = serve_arm(node_s, "a3", backend)
+    service = served._service  # type: ignore[attr-defined]
+    old, new, rival = owner_key("gw1", "job4"), owner_key("gw2", "job5"), owner_key("gw3", "j6")
+    old_token = owner_s.liveliness().declare_token(old)
+    tokens = [owner_s.liveliness().declare_token(k) for k in (new, rival)]
+    first = ZenohArm(cli_s, "a3", owner=old)
+    second = ZenohArm(cli_s, "a3", owner=new)
+    third = ZenohArm(cli_s, "a3", owner=rival)
+    try:
+        _wait_live(first)
+        for k in (old, new, rival):
+            _wait_token(cli_s, k)
+        first.acquire()
+        # the DELETE will not reach the watch: its subscriber now hears another key only
+        service._watch._sub.undeclare()
+        deaf = node_s.liveliness().declare_subscriber(owner_key("none", "none"), lambda _: None)
+        service._watch._sub = deaf
+        old_token.undeclare()
+        time.sleep(0.3)
+        assert service.holder == old and not service._watch.lost  # the miss, as in the bug
+        assert second.acquire() == new  # the stale holder found down and replaced
+        assert service.holder == new
+        with pytest.raises(BackendError, match="went away"):
+            first.actuate(_far(backend))  # the replaced owner moves nothing
+        with pytest.raises(BackendError, match="held by"):
+            third.acquire()  # a live holder is still not displaced
+    finally:
+        for p in (first, second, third):
+            p.close()
+        served.close()
+        backend.close()
+        del tokens
+        for s in (cli_s, owner_s, node_s):
+            s.close()
