@@ -93,7 +93,11 @@ def record_from_events(
     res = final.get("result") or {}
     stage_s, last = _stage_times(events)
     scores = {e.data.get("phase"): e.data for e in events if e.type == "score"}
-    end, before = scores.get("end", {}), scores.get("executing")
+    # the first EXECUTING mark: a correction round executes (and marks) again
+    before = next(
+        (e.data for e in events if e.type == "score" and e.data.get("phase") == "executing"), None
+    )
+    end = scores.get("end", {})
     contacts: dict[str, Any] = {}
     if end.get("available"):
         contacts = {k: end.get(k) for k in ("max_soft_links", "rigid_objects", "soft_objects")}

@@ -116,7 +116,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
     plan, detection, cand = await plan_looking(ctx, arm, scene, detection)
     assert scene.grid is not None and detection.target is not None
     ended = await _follow(ctx, arm, scene, scorer, plan, cand, detection)
-    check = await _check(ctx, arm, scene, detection, plan, ended)
+    check = await _check(ctx, arm, scene, scorer, detection, plan, ended)
     for round_ in range(ctx.request.options.correction_rounds):
         fix = (
             None
@@ -157,7 +157,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
         detection = fix.detection
         assert detection.target is not None
         ended = await _follow(ctx, arm, scene, scorer, plan, cand, detection)
-        check = await _check(ctx, arm, scene, detection, plan, ended)
+        check = await _check(ctx, arm, scene, scorer, detection, plan, ended)
     spent = 0.0 if scorer is None else scorer.seconds
     ctx.timings["total"] = round(time.perf_counter() - t0 - spent, 4)
     assert detection.target is not None
@@ -195,12 +195,16 @@ async def _check(
     ctx: JobContext,
     arm: ArmLink,
     scene: Scene,
+    scorer: Scorer | None,
     detection: DetectionReply,
     plan: Plan,
     ended: Ended,
 ) -> Verdict:
-    """The final check of the reach that followed `plan` and `ended` there."""
+    """The final check of the reach that followed `plan` and `ended` there (with a `verifying`
+    score mark first when scoring)."""
     assert detection.target is not None
+    if scorer is not None:  # the tally so far: the check's own back-off moves told apart
+        await scorer.mark("verifying")
     retreat = plan.waypoints[-1:-7:-1]  # the plan's last configurations, last first
     return await final_check(
         ctx,

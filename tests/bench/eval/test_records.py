@@ -68,3 +68,21 @@ def test_log_skips_a_torn_last_line(tmp_path):
     with log.path.open("a") as f:
         f.write('{"key": "open/ours/tau6/9", "scene": "op')  # an interrupted write
     assert log.done_keys() == {spec.key}
+
+
+def test_execution_contacts_count_from_the_first_execution_on():
+    """A correction round executes (and marks `executing`) again: the execution's contacts
+    still count from the first mark, so the first approach's touches are not lost."""
+    spec = trial_plan(["open"], ["ours"], 1, 0)[0]
+    base = {"available": True, "soft_contacts": 0}
+    end = {**base, "max_soft_links": 0, "rigid_objects": ["crate"], "soft_objects": []}
+    events = [
+        _ev(1, 0.0, "state", state="QUEUED"),
+        _ev(2, 6.1, "score", phase="executing", **base, rigid_contacts=0),
+        _ev(3, 7.0, "score", phase="verifying", **base, rigid_contacts=1),
+        _ev(4, 8.0, "score", phase="executing", **base, rigid_contacts=1),
+        _ev(5, 9.0, "score", phase="end", **end, rigid_contacts=1),
+        _ev(6, 9.5, "final", state="DONE", result={"sr_2cm": True, "rigid_contacts": 1}),
+    ]
+    r = record_from_events(spec, "arm0", "j", events, wall=10.0, started=0.0)
+    assert r.rigid_contacts_exec == 1
