@@ -13,7 +13,7 @@ from hyreach.goals import GoalCandidate
 from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
 from server.orchestrator.context import ARM, ArmLink, JobContext, NoPlanError, ReachFailedError
-from server.orchestrator.correcting import correction, correction_start
+from server.orchestrator.correcting import correction, correction_start, deflection_backs
 from server.orchestrator.executing import execute
 from server.orchestrator.pictures import path_picture
 from server.orchestrator.planning import plan_reach
@@ -122,7 +122,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
             None
             if ended.stopped
             else correction(
-                check, detection, ended.p_tip, ended.tip_error, scene.grid, ctx.request.goal
+                check, detection, ended.p_tip, ended.tip_error, scene.grid, ctx.request.goal, cand
             )
         )
         if fix is None:
@@ -130,8 +130,9 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
         js = await arm.run("joint_state")
         here = np.r_[js.positions, js.pressures].astype(float)
         assert fix.detection.target is not None
+        at_least = deflection_backs(ended.errors) if fix.deflected else 0
         back = correction_start(
-            job_checker(ctx, scene.grid, fix.detection.target), here, plan.waypoints
+            job_checker(ctx, scene.grid, fix.detection.target), here, plan.waypoints, at_least
         )
         ctx.emit(
             "correcting",
@@ -144,6 +145,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
             why = "the end pose is not clear in the grid, nor any of the plan's last ones"
             ctx.emit("correction_failed", round=round_ + 1, reason=why)
             break
+        ended_at = here
         if back:  # back the way the arm came, to a start the planner accepts
             for u in back:
                 await arm.run("actuate", u)
@@ -151,8 +153,10 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
             here = np.r_[js.positions, js.pressures].astype(float)
         try:
             plan, cand = await plan_reach(ctx, scene.grid, here, fix.detection)
-        except ReachFailedError as exc:  # the first verdict stands
+        except ReachFailedError as exc:  # the first verdict stands, where it was judged
             ctx.emit("correction_failed", round=round_ + 1, reason=str(exc))
+            for u in [*back[-2::-1], ended_at] if back else []:
+                await arm.run("actuate", u)
             break
         detection = fix.detection
         assert detection.target is not None
@@ -189,6 +193,7 @@ class Ended:
     tip_error: float
     stopped: bool
     waypoints: int
+    errors: list[float | None]  # (P,) m: the sensed tip to each path waypoint, as executed
 
 
 async def _check(
@@ -258,7 +263,8 @@ async def _follow(
     ctx.emit("artifact", name="path.png", artifact=f"/reach/{ctx.job_id}/artifacts/path.png")
     if scorer is not None:
         await scorer.finish()
-    return Ended(p_tip, tip_error, run.stopped, len(path))
+    errors = [run.waypoints.get(i, {}).get("position_error_m") for i in range(len(path))]
+    return Ended(p_tip, tip_error, run.stopped, len(path), errors)
 
 
 __all__ = ["ReachFailedError", "run_reach"]

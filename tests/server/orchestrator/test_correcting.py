@@ -8,12 +8,16 @@ import numpy as np
 
 from hyreach import DEFAULT_ARM
 from hyreach.backbone import tip_pose
+from hyreach.goals import GoalCandidate
 from hyreach.occupancy import FREE, OCCUPIED, OccupancyGrid
 from server.orchestrator.correcting import (
+    DEFLECTED_M,
+    MAX_BACK,
     MAX_RELOCATE_M,
     RELOCATE_M,
     correction,
     correction_start,
+    deflection_backs,
 )
 from server.orchestrator.verify import Verdict
 from workers.perception.messages import DetectionReply, Target
@@ -108,4 +112,34 @@ def test_a_correction_from_a_pose_in_contact_first_backs_along_the_followed_plan
     np.testing.assert_allclose(route, plan[::-1][: len(route)])
     assert checker.feasible(route[-1][None])[0] and not checker.feasible(np.array(route[:-1])).any()
     assert correction_start(checker, plan[0], plan) == []
+    # a deflection backs through at least as many, feasible end pose or not
+    np.testing.assert_allclose(correction_start(checker, plan[0], plan, at_least=5), plan[::-1])
     assert correction_start(checker, plan[-1], plan[-1:]) is None
+
+
+def test_a_deflected_tip_backs_to_the_last_waypoint_it_passed_on_track():
+    """Waypoints passed within DEFLECTED_M, then farther off (leaves bent the segment): back
+    through the plan's configurations to the last one on track; at least the plan's end."""
+    on, off = DEFLECTED_M - 0.005, DEFLECTED_M + 0.02
+    assert deflection_backs([on] * 20 + [off] * 3) == 4  # the end, then back to waypoint 19
+    assert deflection_backs([on] * 10) == 1  # deflected after the path (the approach)
+    assert deflection_backs([off] * 10) == MAX_BACK  # never on track: as far as allowed
+    assert deflection_backs([on, None, off, off]) == 4  # an unreported waypoint is not on track
+
+
+def test_a_deflected_correction_comes_from_another_side():
+    """The tip ended off the plan's end: the candidates whose approach lies within the used
+    one's angle tolerance are dropped (the same side met the same leaves); all are kept when
+    every candidate is on that side."""
+    det = _detection()
+    side = GoalCandidate(position=(0.77, 0.0, 0.2), approach=(1.0, 0.0, 0.0))
+    near_side = GoalCandidate(position=(0.77, 0.01, 0.2), approach=(0.95, 0.312, 0.0))
+    other = GoalCandidate(position=(0.8, -0.03, 0.2), approach=(0.0, 1.0, 0.0))
+    det = det.model_copy(update={"candidates": [side, near_side, other], "touch": [side]})
+    refused = Verdict(False, "goal not seen in the final tip views", {"located_from": "none"})
+    fix = correction(refused, det, TIP, 0.05, GRID, "the red apple", used=side)
+    assert fix is not None and fix.deflected and "another side" in fix.why
+    assert fix.detection.candidates == [other] and fix.detection.touch == []
+    lone = det.model_copy(update={"candidates": [side, near_side], "touch": []})
+    fix = correction(refused, lone, TIP, 0.05, GRID, "the red apple", used=side)
+    assert fix is not None and fix.detection.candidates == [side, near_side]
