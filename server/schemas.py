@@ -111,7 +111,8 @@ class ReachOptions(BaseModel):
 
 class ReachRequest(BaseModel):
     """A reach: the goal in plain words on arm `arm_id`. `scene` (simulated arms only) resets
-    the arm into a built-in scene first, randomised by `seed`."""
+    the arm first into the scene the arm node knows by that name (a file of its scenes
+    directory, else a built-in; never a path), randomised by `seed`."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
 

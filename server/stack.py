@@ -48,7 +48,8 @@ class ArmSpec(BaseModel):
 class StackSpec(BaseModel):
     """What to run. Ports and endpoints are on 127.0.0.1. `arms` (when given) replaces the
     one arm `arm_id` on `backend`; `expose_truth` makes every arm serve the evaluation-only
-    `truth` verb (the evaluation harness; never the default)."""
+    `truth` verb (the evaluation harness; never the default). `scene` is a scene name the arm
+    nodes resolve in `scenes_dirs` (searched first), then the built-ins, or a scene file."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -57,6 +58,7 @@ class StackSpec(BaseModel):
     api_key: str = Field(min_length=8)
     db_path: Path = Path("out/gateway/hyreach.db")
     scene: str = "clutter"
+    scenes_dirs: tuple[Path, ...] = ()
     backend: str = "pybullet"
     arm_id: str = "arm0"
     perception: int = Field(1, ge=0, description="0: none started (bring your own)")
@@ -181,6 +183,8 @@ class Stack:
         if kind == "arm":
             backend = {a.id: a.backend for a in self.spec.arm_nodes()}.get(wid, self.spec.backend)
             args += ["--backend", backend, "--scene", self.spec.scene]
+            for d in self.spec.scenes_dirs:
+                args += ["--scenes-dir", str(d.resolve())]
             if self.spec.expose_truth:
                 args.append("--expose-truth")
         return args

@@ -15,9 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from bench.eval.records import TrialRecord
-from bench.eval.trials import TrialSpec
+from bench.eval.trials import BUILTINS, TrialSpec
 from hyreach.errors import HyReachError
+from hyreach.scene.schema import Scene
 from hyreach.scoring import sr_2cm, sr_touch
+from sim_backend.scenes import SceneCatalog
 
 MAX_STEPS = 12  # closed-loop image steps, as workers.control.img2act.run
 
@@ -34,18 +36,18 @@ def model_path(pattern: str, scene: str) -> Path:
     return Path(pattern.format(scene=scene))
 
 
-def _goal_actuation(scene: str, seed: int, goal: str) -> np.ndarray | None:
+def _goal_actuation(scene: Scene, seed: int, goal: str) -> np.ndarray | None:
     """(9,) a collision-checked goal configuration for `goal` planned on the true grid (the
     goal image's pose), or None when none is found."""
     from hyreach.approach import approach_candidates
     from hyreach.arm_description import DEFAULT_ARM
     from hyreach.primitive_sdf import bounding_box
     from sim_backend.ground_truth_grid import ground_truth_grid
-    from sim_backend.scenes import instantiate, load_scene
+    from sim_backend.scenes import instantiate
     from workers.planning.planner import plan_path
     from workers.planning.problem import PlannerSettings, PlanningError
 
-    inst = instantiate(load_scene(scene), seed)
+    inst = instantiate(scene, seed)
     lo, hi = bounding_box(inst.goal(goal).shape)
     grid = ground_truth_grid(inst)
     cands = approach_candidates(
@@ -63,8 +65,10 @@ def _goal_actuation(scene: str, seed: int, goal: str) -> np.ndarray | None:
     return np.asarray(plan.waypoints[-1], float)
 
 
-def run_img2act_trial(spec: TrialSpec, out: Path, pattern: str) -> TrialRecord:
-    """One Img2Act trial (see the module docstring)."""
+def run_img2act_trial(
+    spec: TrialSpec, out: Path, pattern: str, scenes: SceneCatalog = BUILTINS
+) -> TrialRecord:
+    """One Img2Act trial (see the module docstring); `scenes` resolves its scene's name."""
     path = model_path(pattern, spec.scene)
     if not path.exists():
         return TrialRecord.for_spec(
@@ -82,10 +86,11 @@ def run_img2act_trial(spec: TrialSpec, out: Path, pattern: str) -> TrialRecord:
             spec, status="not_run", note=f"no usable Img2Act model for scene {spec.scene}: {exc}"
         )
     started, t0 = time.time(), time.perf_counter()
-    u_goal = _goal_actuation(spec.scene, spec.scene_seed, spec.goal_object)
+    scene = scenes.load(spec.scene)
+    u_goal = _goal_actuation(scene, spec.scene_seed, spec.goal_object)
     t_goal = time.perf_counter() - t0
     with PyBulletArm() as arm:
-        arm.reset(spec.scene, spec.scene_seed)
+        arm.reset(scene, spec.scene_seed)
         assert arm.truth is not None
         home = arm.joint_state()
         u = np.r_[home.positions, home.pressures]
@@ -96,7 +101,7 @@ def run_img2act_trial(spec: TrialSpec, out: Path, pattern: str) -> TrialRecord:
         arm.actuate(u_goal)
         goal_img = downsample(arm.capture().rgb)
         at_goal = arm.truth.snapshot(spec.goal_object)  # how good the goal image's pose is
-        arm.reset(spec.scene, spec.scene_seed)  # the trial starts from a fresh scene
+        arm.reset(scene, spec.scene_seed)  # the trial starts from a fresh scene
         init = arm.truth.snapshot(spec.goal_object)
         info = arm.describe()
         rate = SafetyFilter(info.lower, info.upper, RateLimits(), policy.u_lo, policy.u_hi)

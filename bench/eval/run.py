@@ -2,6 +2,9 @@
 
 hyreach eval --scenes open,obstacle,clutter,holes --methods ours,no-shape,rigid-only,img2act
     --trials 11 --seed 0 --out out/eval/full [--workers 2] [--url URL] [--taus 0,5,12]
+
+A scene is a name (a built-in, or a file in HYREACH_SCENES_DIR) or a scene file (copied into
+OUT/scenes/ for the embedded stack's arms; its trials are keyed by the file's stem).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from bench.eval.trials import TrialSpec, trial_plan
 from clients.cli.eval_commands import PLAN_ITERATIONS  # the CLI defines `hyreach eval`
 from hyreach.errors import HyReachError
 from server.schemas import ReachOptions
+from sim_backend.scenes import SceneCatalog, looks_like_path, scenes_dirs_from_env, service_scenes
 
 
 def _csv(text: str) -> list[str]:
@@ -56,6 +60,20 @@ def _options(pairs: list[str]) -> dict[str, Any]:
     return out
 
 
+def eval_scenes(refs: list[str], url: str | None, out: Path) -> tuple[list[str], SceneCatalog]:
+    """The trials' scene names and the catalog resolving them (goals, phrases): scene files are
+    copied into OUT/scenes/ for the embedded stack's arms and named by their stem; names also
+    resolve in HYREACH_SCENES_DIR. A bad scene raises `SceneError` on one line."""
+    files = [r for r in refs if looks_like_path(r)]
+    if url and files:
+        raise HyReachError(
+            f"scene file {files[0]}: the arm nodes behind --url resolve scene names only; put "
+            "the file in their scenes directory (--scenes-dir), point HYREACH_SCENES_DIR here "
+            "at it too and pass its stem"
+        )
+    return service_scenes(refs, scenes_dirs_from_env(), out / "scenes")
+
+
 def _progress(total: int) -> Any:
     from rich.progress import (
         BarColumn,
@@ -83,23 +101,18 @@ def run_eval(args: argparse.Namespace) -> list[TrialRecord]:
     from bench.eval import img2act as i2a
     from bench.eval import service
 
-    scenes, methods = _csv(args.scenes), _csv(args.methods)
-    for s in scenes:
-        if "/" in s or s.endswith((".yaml", ".yml", ".json")):
-            raise HyReachError(
-                f"scene {s!r}: only built-in scene names go through the service "
-                "(ReachRequest.scene is a name the arm resolves)"
-            )
+    out = Path(args.out)
+    scenes, catalog = eval_scenes(_csv(args.scenes), args.url, out)
+    methods = _csv(args.methods)
     taus = [int(t) for t in _csv(args.taus)] if args.taus else []
     options = _options(args.option or [])
     if (
         getattr(args, "plan_iterations", PLAN_ITERATIONS) > 0
     ):  # budgets in iterations: the run reproduces under any load
         options.setdefault("plan_iterations", getattr(args, "plan_iterations", PLAN_ITERATIONS))
-    out = Path(args.out)
     log = TrialLog(out)
     seeds = _seeds(args.scene_seeds) if getattr(args, "scene_seeds", "") else None
-    plan = trial_plan(scenes, methods, args.trials, args.seed, taus, seeds)
+    plan = trial_plan(scenes, methods, args.trials, args.seed, taus, seeds, catalog)
     done = {r.key for r in log.load() if not (args.retry_not_run and r.status == "not_run")}
     todo = [s for s in plan if s.key not in done]
     console = Console(stderr=True)
@@ -131,7 +144,7 @@ def run_eval(args: argparse.Namespace) -> list[TrialRecord]:
             bar.console.log(f"[red]{spec.key}: not run ({type(exc).__name__}: {exc})")
 
         for spec in in_process:
-            on_record(i2a.run_img2act_trial(spec, out, models))
+            on_record(i2a.run_img2act_trial(spec, out, models, catalog))
         if via_service:
             workers = max(1, min(args.workers, len(via_service)))
             stack = None
@@ -143,7 +156,9 @@ def run_eval(args: argparse.Namespace) -> list[TrialRecord]:
             else:
                 rigid = any(s.method == "rigid-only" for s in via_service)
                 bar.console.log(f"starting the embedded stack ({workers} arm(s) per kind)")
-                stack, gateway = service.start_embedded(out, workers, rigid, args.ready_timeout)
+                stack, gateway = service.start_embedded(
+                    out, workers, rigid, args.ready_timeout, catalog.dirs
+                )
             try:
                 from clients.python import HyReachClient
 

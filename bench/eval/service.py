@@ -51,9 +51,12 @@ def _port() -> int:
         return int(s.getsockname()[1])
 
 
-def embedded_spec(out: Path, workers: int, rigid: bool) -> StackSpec:
+def embedded_spec(
+    out: Path, workers: int, rigid: bool, scenes_dirs: tuple[Path, ...] = ()
+) -> StackSpec:
     """The stack for `workers` parallel trials: that many hybrid arms (and Rigid Only arms
-    when needed), planning and control workers; perception workers likewise."""
+    when needed), planning and control workers; perception workers likewise. The arms also
+    resolve scene names in `scenes_dirs`."""
     arms = [ArmSpec(id=arm_id("ours", k)) for k in range(workers)]
     if rigid:
         arms += [ArmSpec(id=arm_id("rigid-only", k), backend="rigid-only") for k in range(workers)]
@@ -63,6 +66,7 @@ def embedded_spec(out: Path, workers: int, rigid: bool) -> StackSpec:
         api_key=secrets.token_urlsafe(24),
         db_path=out / "gateway" / "jobs.db",
         scene="open",
+        scenes_dirs=scenes_dirs,
         perception=workers,
         planning=workers,
         control=workers,
@@ -236,9 +240,9 @@ def run_trials(
 
 
 def start_embedded(
-    out: Path, workers: int, rigid: bool, ready_timeout: float
+    out: Path, workers: int, rigid: bool, ready_timeout: float, scenes_dirs: tuple[Path, ...] = ()
 ) -> tuple[Stack, Gateway]:
-    spec = embedded_spec(out, workers, rigid)
+    spec = embedded_spec(out, workers, rigid, scenes_dirs)
     stack = Stack(spec).start()
     try:
         stack.wait_ready(ready_timeout)

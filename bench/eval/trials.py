@@ -9,7 +9,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from hyreach.scene.schema import GoalObject
-from sim_backend.scenes import instantiate, load_scene
+from sim_backend.scenes import SceneCatalog, instantiate
+
+BUILTINS = SceneCatalog()  # the built-in scenes only
 
 METHODS = ("ours", "no-shape", "rigid-only", "img2act")
 DEFAULT_TAU = 6  # ReachOptions' default
@@ -52,9 +54,10 @@ def phrasings(goal: GoalObject) -> list[str]:
     return seen
 
 
-def draw_goal(scene: str, seed: int) -> tuple[str, str]:
-    """(goal object name, phrase) for scene instance `seed`, drawn uniformly (seeded)."""
-    inst = instantiate(load_scene(scene), seed)
+def draw_goal(scene: str, seed: int, scenes: SceneCatalog = BUILTINS) -> tuple[str, str]:
+    """(goal object name, phrase) for instance `seed` of the scene `scenes` names, drawn
+    uniformly (seeded)."""
+    inst = instantiate(scenes.load(scene), seed)
     rng = np.random.default_rng(seed)
     goal = inst.goals[int(rng.integers(len(inst.goals)))]
     options = phrasings(goal)
@@ -68,12 +71,14 @@ def trial_plan(
     seed: int,
     taus: list[int] | None = None,
     scene_seeds: list[int] | None = None,
+    scenes_from: SceneCatalog = BUILTINS,
 ) -> list[TrialSpec]:
     """Every trial, trial-major (trial 0 of every scene and method first, so a run cut short
     leaves balanced cells): each method at the default tau, then `ours` at each of `taus`
     (Table IV) not already covered. With `scene_seeds` (e.g. a development range), trial t
     of every scene uses scene seed `scene_seeds[t]` (and `trials` is their number) instead of
-    one hashed from the run seed."""
+    one hashed from the run seed. `scenes_from` resolves the scene names (their goals and
+    phrases)."""
     if scene_seeds:
         trials = len(scene_seeds)
     for m in methods:
@@ -85,7 +90,7 @@ def trial_plan(
     for trial in range(trials):
         for scene in scenes:
             s = scene_seeds[trial] if scene_seeds else scene_seed(seed, scene, trial)
-            name, phrase = draw_goal(scene, s)
+            name, phrase = draw_goal(scene, s, scenes_from)
             for method, tau in runs:
                 spec = TrialSpec(
                     scene=scene,

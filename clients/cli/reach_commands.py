@@ -96,10 +96,27 @@ def save_artifacts(client: Any, job_id: str, out: Path) -> list[str]:
     return names
 
 
+def _check_scene_name(scene: str | None) -> None:
+    """A reach names its scene; a file cannot travel to the arm node (`hyreach serve --scene
+    FILE` stages one for its own arm)."""
+    from sim_backend.scenes import looks_like_path
+    from sim_backend.scenes.catalog import SCENE_NAME
+
+    if scene is not None and looks_like_path(scene):
+        raise HyReachError(
+            f"--scene {scene}: a reach names a scene the arm node resolves; put the file in the "
+            "node's scenes directory (--scenes-dir, HYREACH_SCENES_DIR) and pass its stem, or "
+            "run `hyreach serve --scene FILE`"
+        )
+    if scene is not None and not SCENE_NAME.match(scene):
+        raise HyReachError(f"--scene {scene!r}: a scene name is [A-Za-z0-9_-], 1 to 64 characters")
+
+
 def run_reach(args: argparse.Namespace) -> dict[str, Any]:
     """Submit, optionally follow and save; returns the summary printed."""
     from clients.python import HyReachClient
 
+    _check_scene_name(args.scene)
     url, key = connection(args.url, args.api_key)
     options = {"method": args.method, "tau": args.tau, "time_budget": args.time_budget}
     with HyReachClient(url, key) as client:
@@ -155,7 +172,12 @@ def _print_summary(s: dict[str, Any]) -> None:
 
 
 def add_reach_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", default=None, help="reset the simulated arm into this scene first")
+    p.add_argument(
+        "--scene",
+        default=None,
+        help="reset the simulated arm into this scene first: a built-in or a scene in the arm "
+        "node's scenes directory, by name (serve: also a scene file)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--arm", default="arm0", help="arm id")
     p.add_argument("--method", choices=("ours", "no-shape", "rigid-only"), default="ours")

@@ -3,8 +3,10 @@ simulated arm, each its own process, peers on loopback); Ctrl-C stops it cleanly
 supervises its children: a dead one is reported and restarted, at most `--max-restarts` times
 within `--restart-window` s, after which the whole stack stops and exits non-zero with the
 reason. With `--reach TEXT` it runs that reach once everything is up, prints the result and
-stops. Logs: `<--logs>/<process>.log` (output) and `<process>.jsonl` (JSON lines, every
-process's events; `serve.jsonl` the supervisor's)."""
+stops. `--scene` is a scene name (a built-in, or a file in `--scenes-dir`) or a scene file,
+which is copied into `<--logs>/scenes/` for the arm node and sent by its stem. Logs:
+`<--logs>/<process>.log` (output) and `<process>.jsonl` (JSON lines, every process's events;
+`serve.jsonl` the supervisor's)."""
 
 from __future__ import annotations
 
@@ -62,11 +64,24 @@ def _reach_in_thread(
     return summary
 
 
+def _scene(args: argparse.Namespace) -> tuple[str, tuple[Path, ...]]:
+    """The scene name the arm starts in and its nodes' scenes directories: `--scene FILE` is
+    copied into <logs>/scenes/ (searched first) and named by its stem; a bad scene raises
+    `SceneError` on one line before anything starts."""
+    from sim_backend.scenes import scenes_dirs_from_env, service_scenes
+
+    dirs = tuple(Path(d).resolve() for d in args.scenes_dir) if args.scenes_dir else None
+    names, catalog = service_scenes(
+        [args.scene or "clutter"], dirs or scenes_dirs_from_env(), Path(args.logs) / "scenes"
+    )
+    return names[0], catalog.dirs
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     from server.stack import Stack, StackSpec
     from workers.runtime.logs import configure_logging
 
-    scene = args.scene or "clutter"
+    scene, scenes_dirs = _scene(args)
     key = args.api_key or os.environ.get("HYREACH_API_KEY") or secrets.token_urlsafe(24)
     spec = StackSpec(
         hub_port=args.hub_port,
@@ -74,6 +89,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         api_key=key,
         db_path=Path(args.db),
         scene=scene,
+        scenes_dirs=scenes_dirs,
         backend=args.backend,
         planning=args.planning,
         control=args.control,
@@ -159,5 +175,13 @@ def add_parsers(sub: Any) -> None:
     )
     s.add_argument("--restart-window", type=float, default=60.0, help="s")
     s.add_argument("--reach", default=None, metavar="TEXT", help="run this reach, print, stop")
+    s.add_argument(
+        "--scenes-dir",
+        action="append",
+        default=None,
+        metavar="DIR",
+        help="the arm resolves the scene files here by name (their stem; repeatable; default "
+        "HYREACH_SCENES_DIR)",
+    )
     add_reach_arguments(s)
     s.set_defaults(func=cmd_serve)

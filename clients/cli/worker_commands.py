@@ -11,7 +11,10 @@ import signal
 import socket
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from sim_backend.scenes import SceneCatalog
 
 
 def _settings(args: argparse.Namespace) -> Any:
@@ -44,6 +47,17 @@ def _backend_config(args: argparse.Namespace) -> Any:
     return load_hardware_config(args.config)
 
 
+def scene_catalog(dirs: list[str] | None) -> SceneCatalog:
+    """The scene names an arm node serves: the `--scenes-dir` directories, else
+    `HYREACH_SCENES_DIR`'s, then the built-ins (`sim_backend.scenes.SceneCatalog`)."""
+    from pathlib import Path
+
+    from sim_backend.scenes import SceneCatalog, scenes_dirs_from_env
+
+    found = tuple(Path(d).resolve() for d in dirs) if dirs else scenes_dirs_from_env()
+    return SceneCatalog(found)
+
+
 def cmd_worker(args: argparse.Namespace) -> int:
     from workers.runtime.logs import configure_logging
     from workers.runtime.session import open_session
@@ -51,6 +65,7 @@ def cmd_worker(args: argparse.Namespace) -> int:
     backend_config = _backend_config(args) if args.kind == "arm" else args.backend
     if args.expose_truth and args.kind != "arm":
         raise SystemExit("--expose-truth is an arm option")
+    scenes = scene_catalog(args.scenes_dir) if args.kind == "arm" else None
     worker_id = args.id or f"{socket.gethostname()}-{args.kind}"
     configure_logging(args.kind, worker_id)
     session = open_session(_settings(args))
@@ -71,9 +86,10 @@ def cmd_worker(args: argparse.Namespace) -> int:
         from sim_backend.factory import make_backend
         from workers.arm.node import serve_arm
 
+        assert scenes is not None
         backend = make_backend(backend_config)
-        backend.reset(args.scene, args.seed)
-        node = serve_arm(session, worker_id, backend, expose_truth=args.expose_truth)
+        backend.reset(scenes.load(args.scene), args.seed)
+        node = serve_arm(session, worker_id, backend, expose_truth=args.expose_truth, scenes=scenes)
     print(
         json.dumps(
             {
@@ -153,7 +169,17 @@ def add_parsers(sub: Any) -> None:
     w.add_argument(
         "--config", default=None, help="arm: hardware rig config file (YAML/JSON, with hardware)"
     )
-    w.add_argument("--scene", default="open", help="arm: built-in scene or scene file to reset in")
+    w.add_argument(
+        "--scene", default="open", help="arm: scene name or scene file to reset in first"
+    )
+    w.add_argument(
+        "--scenes-dir",
+        action="append",
+        default=None,
+        metavar="DIR",
+        help="arm: `reset` also resolves the scene files here by name (their stem; repeatable, "
+        "searched first; default HYREACH_SCENES_DIR, os.pathsep-separated)",
+    )
     w.add_argument("--seed", type=int, default=0, help="arm: trial seed for the reset")
     w.add_argument(
         "--expose-truth",

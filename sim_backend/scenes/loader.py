@@ -44,7 +44,7 @@ def load_scene(ref: Scene | str | Path) -> Scene:
     and what was expected."""
     if isinstance(ref, Scene):
         return ref
-    if isinstance(ref, str) and not _looks_like_path(ref):
+    if isinstance(ref, str) and not looks_like_path(ref):
         return _load_file(builtin_scene_path(ref))
     if isinstance(ref, str | Path):
         return _load_file(Path(ref))
@@ -65,7 +65,9 @@ def parse_scene(data: Any, source: str = "<scene>") -> Scene:
         raise SceneError(f"{source}: invalid scene ({count}):\n  " + "\n  ".join(lines)) from None
 
 
-def _looks_like_path(ref: str) -> bool:
+def looks_like_path(ref: str) -> bool:
+    """Whether `ref` names a scene file (a suffix, a directory part, a leading dot) rather
+    than a scene by name."""
     return ref.endswith(SCENE_SUFFIXES) or "/" in ref or "\\" in ref or ref.startswith(".")
 
 

@@ -26,16 +26,16 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import zenoh
 
-from hyreach.errors import BackendError
-from hyreach.scene.schema import Scene
+from hyreach.errors import BackendError, SceneError
 from hyreach.state import JointState, TipPose
 from hyreach.wire import WireError, pack
 from sim_backend.protocol import ArmBackend
+from sim_backend.scenes.catalog import SceneCatalog, one_line
+from sim_backend.scenes.loader import parse_scene
 from workers.arm.messages import (
     CAP_TRUTH_VERB,
     KIND,
@@ -72,8 +72,10 @@ class ArmService:
         expose_truth: bool = False,
         arm_id: str = "arm",
         session: zenoh.Session | None = None,
+        scenes: SceneCatalog | None = None,
     ) -> None:
         self.backend, self.arm_id, self.session = backend, arm_id, session
+        self.scenes = scenes or SceneCatalog()  # the names `reset` resolves
         self.expose_truth = expose_truth
         if expose_truth and not callable(
             getattr(getattr(backend, "truth", None), "snapshot", None)
@@ -282,19 +284,22 @@ class ArmService:
         return pack_info(info)
 
     def reset(self, data: bytes) -> bytes:
+        """Reset into the request's scene: a name (the node's scenes directories, then the
+        built-ins), a path on this machine, or a scene object. A scene that does not load is
+        refused with a one-line `SceneError` naming the file and the field."""
         body, _ = expect(data, "reset")
         seed = int(body.get("seed", 0))
         ref = body.get("scene")
-        scene: Scene | str | Path
-        if isinstance(ref, dict):
-            scene = Scene.model_validate(ref)
-        elif isinstance(ref, str):
-            scene = ref
-        else:
-            raise WireError("reset needs 'scene': a built-in name, a path, or a scene object")
+        if not isinstance(ref, dict | str):
+            raise WireError("reset needs 'scene': a scene name, a path, or a scene object")
         lock = self._exclusive("reset", owner_of(body))
         try:
-            out = pack_pose(self.backend.reset(scene, seed))
+            try:
+                scene = parse_scene(ref, "reset scene") if isinstance(ref, dict) else ref
+                pose = self.backend.reset(self.scenes.resolve(scene), seed)
+            except SceneError as exc:
+                raise SceneError(one_line(exc)) from None
+            out = pack_pose(pose)
             self.publish_state("reset")
             return out
         finally:
@@ -395,13 +400,14 @@ def serve_arm(
     backend: ArmBackend,
     period: float = STATE_PERIOD,
     expose_truth: bool = False,
+    scenes: SceneCatalog | None = None,
 ) -> WorkerNode:
     """Serve `backend` as arm `arm_id`: verbs on hyreach/arm/<arm_id>/<verb>, liveliness token
     hyreach/workers/arm/<arm_id>, state publications on hyreach/arm/<arm_id>/state. With
     `expose_truth` (evaluation only, simulated backends) the extra verb `truth` is served too;
-    it never is by default."""
+    it never is by default. `reset` resolves scene names in `scenes` (default: built-ins)."""
     publisher = session.declare_publisher(state_key(arm_id))
-    s = ArmService(backend, lambda data: publisher.put(data), expose_truth, arm_id, session)
+    s = ArmService(backend, lambda data: publisher.put(data), expose_truth, arm_id, session, scenes)
     handlers = {
         "describe": s.describe,
         "reset": s.reset,
