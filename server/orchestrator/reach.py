@@ -152,7 +152,9 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
             js = await arm.run("joint_state")
             here = np.r_[js.positions, js.pressures].astype(float)
         try:
-            plan, cand = await plan_reach(ctx, scene.grid, here, fix.detection)
+            plan, cand = await _plan_correction(
+                ctx, scene.grid, here, fix.detection, detection, round_ + 1
+            )
         except ReachFailedError as exc:  # the first verdict stands, where it was judged
             ctx.emit("correction_failed", round=round_ + 1, reason=str(exc))
             for u in [*back[-2::-1], ended_at] if back else []:
@@ -194,6 +196,30 @@ class Ended:
     stopped: bool
     waypoints: int
     errors: list[float | None]  # (P,) m: the sensed tip to each path waypoint, as executed
+
+
+async def _plan_correction(
+    ctx: JobContext,
+    grid: OccupancyGrid,
+    here: Array,
+    fix: DetectionReply,
+    followed: DetectionReply,
+    round_no: int,
+) -> tuple[Plan, GoalCandidate]:
+    """Correction `round_no`'s plan from `here` (9,) to the `fix` detection; when that holds
+    only some of the `followed` detection's candidates (another side after a deflection) and
+    none of them plans, to all of them."""
+    try:
+        return await plan_reach(ctx, grid, here, fix)
+    except ReachFailedError:
+        narrowed = fix.target == followed.target and (
+            fix.candidates != followed.candidates or fix.touch != followed.touch
+        )
+        if not narrowed:
+            raise
+        why = "no plan from another side: every side again"
+        ctx.emit("correcting", round=round_no, why=why, moved_m=0.0, backed_through=0)
+        return await plan_reach(ctx, grid, here, followed)
 
 
 async def _check(
