@@ -77,8 +77,12 @@ services:
       <<: *env
       HYREACH_ZENOH__USER: arm
       HYREACH_ZENOH__PASSWORD_FILE: /run/secrets/zenoh_arm
+      HYREACH_SCENES_DIR: /scenes
     secrets:
       - zenoh_arm
+    # scene files a reach (and HYREACH_SCENE) may name by stem: docker/scenes/ by default
+    volumes:
+      - ${HYREACH_SCENES_HOST_DIR:-./scenes}:/scenes:ro
     healthcheck:
       <<: *worker-health
       test: ["CMD", "hyreach", "live", "arm", "arm0", "--mode", "client", "--connect", "tcp/zenoh:7447"]

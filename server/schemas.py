@@ -246,3 +246,19 @@ class ErrorBody(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     detail: str
+
+
+class FieldError(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    loc: list[str | int] = Field(description="where: ['body', 'goal'], say")
+    msg: str
+    type: str
+
+
+class FieldErrors(BaseModel):
+    """A 422: what is wrong with the request, field by field."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    detail: list[FieldError]

@@ -18,6 +18,7 @@ from typing import Any
 
 from bench.eval.records import TrialRecord
 from bench.eval.trials import TrialSpec
+from clients.python.client import GatewayError
 from hyreach.errors import HyReachError
 from server.stack import ArmSpec, Stack, StackSpec
 
@@ -139,6 +140,15 @@ def record_from_events(
     )
 
 
+def refused_goal(exc: GatewayError) -> bool:
+    """Whether the gateway refused the request's goal text (a 422 on `goal`: words the query
+    reader does not know), as opposed to a harness or service fault."""
+    detail = exc.detail if isinstance(exc.detail, list) else []
+    return exc.status == 422 and any(
+        isinstance(e, dict) and list(e.get("loc", ()))[-1:] == ["goal"] for e in detail
+    )
+
+
 def trial_dir(out: Path, key: str) -> Path:
     return out / "trials" / key.replace("/", "_")
 
@@ -152,9 +162,27 @@ def run_trial(
     opts["method"] = spec.method
     started = time.time()
     t0 = time.perf_counter()
-    job = client.reach(
-        spec.goal_phrase, arm_id=arm, scene=spec.scene, seed=spec.scene_seed, options=opts
-    )
+    try:
+        job = client.reach(
+            spec.goal_phrase, arm_id=arm, scene=spec.scene, seed=spec.scene_seed, options=opts
+        )
+    except GatewayError as exc:
+        if not refused_goal(exc):
+            raise
+        # the goal's words refused at submission: a trial that reached nothing, scored so
+        return TrialRecord.for_spec(
+            spec,
+            arm_id=arm,
+            state="FAILED",
+            reason=f"refused: {exc}",
+            failed_stage="SUBMITTED",
+            scored=True,
+            sr_2cm=False,
+            sr_touch=False,
+            reached=False,
+            wall_s=round(time.perf_counter() - t0, 3),
+            started=started,
+        )
     events = list(client.events(job.id))
     wall = time.perf_counter() - t0
     if not events or events[-1].type != "final":

@@ -1,4 +1,5 @@
-"""`hyreach scenes` and `hyreach sim ...`: look at the simulated world."""
+"""`hyreach scenes` (the scenes an arm node serves by name) and `hyreach sim ...`: look at the
+simulated world."""
 
 from __future__ import annotations
 
@@ -6,10 +7,13 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hyreach.errors import HyReachError
 from hyreach.se3 import matrix_to_quat
+
+if TYPE_CHECKING:
+    from sim_backend.scenes import SceneCatalog
 
 
 def _pose_json(T: Any) -> dict[str, list[float]]:
@@ -19,24 +23,46 @@ def _pose_json(T: Any) -> dict[str, list[float]]:
     }
 
 
-def cmd_scenes(args: argparse.Namespace) -> int:
-    """List the built-in scenes with their goal objects."""
-    from sim_backend.scenes import builtin_scene_names, load_scene
+def scene_rows(catalog: SceneCatalog) -> list[dict[str, Any]]:
+    """Every scene `catalog` resolves, by name: its description and goal objects, and where it
+    comes from (`source`: "built-in" or the file); a file that does not load has `error`."""
+    from sim_backend.scenes.catalog import one_line
 
-    rows = []
-    for name in builtin_scene_names():
-        scene = load_scene(name)
+    files = catalog.files()
+    rows: list[dict[str, Any]] = []
+    for name in catalog.names():
+        source = str(files[name][0]) if name in files else "built-in"
+        try:
+            scene = catalog.load(name)
+        except HyReachError as exc:
+            rows.append({"name": name, "source": source, "error": one_line(exc)})
+            continue
         goals = [g.name for g in scene.goals] + (
             [f.name for f in scene.plant.fruits] if scene.plant else []
         )
-        rows.append({"name": name, "description": scene.description, "goals": goals})
+        row = {"name": name, "source": source, "description": scene.description, "goals": goals}
+        rows.append(row)
+    return rows
+
+
+def cmd_scenes(args: argparse.Namespace) -> int:
+    """List the scenes an arm node would serve: the scene files of `--scenes-dir` (else
+    HYREACH_SCENES_DIR) by stem, and the built-ins. Exit 1 when a file there does not load."""
+    from clients.cli.worker_commands import scene_catalog
+
+    rows = scene_rows(scene_catalog(args.scenes_dir))
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
         for r in rows:
-            print(f"{r['name']:<10} {r['description']}")
-            print(f"{'':<10} goals: {', '.join(r['goals'])}")
-    return 0
+            print(f"{r['name']:<10} {r.get('description', '')}".rstrip())
+            if r["source"] != "built-in":
+                print(f"{'':<10} file: {r['source']}")
+            if "error" in r:
+                print(f"{'':<10} does not load: {r['error']}")
+            else:
+                print(f"{'':<10} goals: {', '.join(r['goals'])}")
+    return 1 if any("error" in r for r in rows) else 0
 
 
 def snapshot(scene: str, seed: int, out: Path, backend: str = "pybullet") -> dict[str, Any]:
@@ -108,8 +134,18 @@ def cmd_urdf(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: Any) -> None:
     """Register `scenes` and `sim` on the top-level subparsers."""
-    p = sub.add_parser("scenes", help="list the built-in scenes")
+    p = sub.add_parser(
+        "scenes", help="list the scenes by name: the scenes directories' files, the built-ins"
+    )
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument(
+        "--scenes-dir",
+        action="append",
+        default=None,
+        metavar="DIR",
+        help="also list the scene files here, by stem (repeatable, searched first, as an arm "
+        "node does; default HYREACH_SCENES_DIR, os.pathsep-separated)",
+    )
     p.set_defaults(func=cmd_scenes)
 
     sim = sub.add_parser("sim", help="the simulated arm").add_subparsers(

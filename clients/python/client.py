@@ -26,11 +26,24 @@ EVENTS_DEADLINE_S = 60.0
 
 
 class GatewayError(HyReachError):
-    """The gateway answered with an error: `status` and its `detail`."""
+    """The gateway answered with an error: `status` and its `detail` (as sent: a text, or for a
+    422 a list of field errors, which the message shows as `field: why` lines joined by `; `)."""
 
     def __init__(self, status: int, detail: object) -> None:
-        super().__init__(f"HTTP {status}: {detail}")
+        super().__init__(f"HTTP {status}: {_detail_text(detail)}")
         self.status, self.detail = status, detail
+
+
+def _detail_text(detail: object) -> str:
+    """A 422's field errors as `goal: why; options.tau: why`; any other detail as it is."""
+    if not isinstance(detail, list) or not all(isinstance(e, dict) for e in detail):
+        return str(detail)
+    out = []
+    for e in detail:
+        loc = [str(part) for part in e.get("loc", ())]
+        where = ".".join(loc[1:] if loc[:1] == ["body"] else loc)
+        out.append(f"{where}: {e.get('msg', '')}" if where else str(e.get("msg", "")))
+    return "; ".join(out)
 
 
 def _check(r: httpx.Response) -> Any:

@@ -1,7 +1,8 @@
-"""The job manager: accepts reaches (only while a worker of every kind a reach needs is live),
-runs one at a time per arm (others wait, a bounded queue), cancels, stops arms, and closes
-every job with one final event. A cancelled or timed-out reach hands its arm on only once the
-arm node has confirmed that its motion ended. No job outlives the job timeout.
+"""The job manager: accepts reaches (only for a goal whose every word the query reader knows,
+and only while a worker of every kind a reach needs is live), runs one at a time per arm
+(others wait, a bounded queue), cancels, stops arms, and closes every job with one final event.
+A cancelled or timed-out reach hands its arm on only once the arm node has confirmed that its
+motion ended. No job outlives the job timeout.
 
 Owner leases (`workers.runtime.lease`): a job on an arm declares the liveliness token
 `hyreach/owners/<gateway id>/<job id>` and holds the arm under it (`acquire` on the arm node)
@@ -37,6 +38,7 @@ from server.schemas import JobState, ReachRequest, ReachResult, StopReply
 from server.settings import GatewaySettings
 from server.store import INTERRUPTED, JobStore, StoredJob
 from workers.arm.messages import pack_acquire, pack_release
+from workers.perception.detection.query import read_known_query
 from workers.runtime import logs
 from workers.runtime.client import RemoteError, WorkerUnavailableError
 from workers.runtime.lease import owner_key
@@ -155,7 +157,9 @@ class JobManager:
 
     def _admit(self, request: ReachRequest) -> StoredJob | None:
         """The job of a known idempotency key (None: a new one may start); raises why a new
-        reach is refused now."""
+        reach is refused now. A goal the query reader cannot read, or one with a word it does
+        not know (it would detect nothing), raises its `QueryError` before anything else."""
+        read_known_query(request.goal)
         key = request.options.idempotency_key
         if key is not None:
             old = self.store.by_idempotency_key(key)

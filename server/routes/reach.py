@@ -5,10 +5,12 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Path, Query, Response
+from fastapi.exceptions import RequestValidationError
 
 from server.deps import GatewayDep, job_view
 from server.orchestrator import IdempotencyConflictError, MissingWorkersError, QueueFullError
-from server.schemas import ErrorBody, JobPage, JobState, ReachJob, ReachRequest
+from server.schemas import ErrorBody, FieldErrors, JobPage, JobState, ReachJob, ReachRequest
+from workers.perception.detection.query import QueryError, UnknownWordsError
 
 router = APIRouter(prefix="/reach", tags=["reach"])
 JobId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$", description="job id")]
@@ -32,6 +34,12 @@ RETRY_AFTER = {
         409: {"model": ErrorBody},
         408: {"model": ErrorBody, "description": "the body did not arrive in time"},
         413: {"model": ErrorBody, "description": "the body is over the limit"},
+        422: {
+            "model": FieldErrors,
+            "description": "the body is invalid, or the goal (loc body.goal) has a word the "
+            "query reader does not know (named, with the nouns it knows) or names no object "
+            "or colour: nothing is stored, the arm does not move",
+        },
         429: {
             "model": ErrorBody,
             "description": "too many reaches wait for this arm",
@@ -46,10 +54,17 @@ RETRY_AFTER = {
     },
 )
 async def submit(body: ReachRequest, gw: GatewayDep, response: Response) -> ReachJob:
-    """Accept a reach; it runs in the background. Follow it at `url` or `events_url`."""
+    """Accept a reach; it runs in the background. Follow it at `url` or `events_url`. The goal
+    is read first: one the perception worker could never find (a word it does not know) is
+    refused at once with 422."""
     retry = {"Retry-After": str(RETRY_AFTER_S)}
     try:
         job, created = gw.manager.submit(body)
+    except QueryError as exc:  # nothing stored, nothing moves
+        kind = "unknown_words" if isinstance(exc, UnknownWordsError) else "unreadable_goal"
+        raise RequestValidationError(
+            [{"loc": ("body", "goal"), "msg": str(exc), "type": kind}]
+        ) from None
     except IdempotencyConflictError as exc:
         raise HTTPException(409, str(exc)) from None
     except QueueFullError as exc:

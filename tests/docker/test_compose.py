@@ -118,7 +118,7 @@ def test_gateway_reads_compose_environment(
     env["HYREACH_API_KEY"] = "compose-key-123"
     for k, v in env.items():
         monkeypatch.setenv(k, str(v))
-    s = GatewaySettings()  # type: ignore[call-arg]
+    s = GatewaySettings()
     assert s.zenoh.mode == "client" and s.zenoh.connect == ("tcp/zenoh:7447",)
     assert s.zenoh.user == "gateway"
     assert str(s.zenoh.password_file) == "/run/secrets/zenoh_gateway"
@@ -144,6 +144,27 @@ def test_worker_commands_parse(
         settings = _settings(parsed)
         assert settings.user == name
         assert str(settings.password_file) == f"/run/secrets/zenoh_{name}"
+
+
+def test_the_arm_serves_a_mounted_scenes_directory(
+    monkeypatch: pytest.MonkeyPatch, compose: dict[str, Any]
+) -> None:
+    """The arm's HYREACH_SCENES_DIR is a read-only volume, by default docker/scenes/ (in the
+    repository), which the arm's own settings read as its scenes directory."""
+    from clients.cli.worker_commands import scene_catalog
+    from sim_backend.scenes import SCENES_DIR_ENV, scenes_dirs_from_env
+
+    arm = compose["services"]["arm"]
+    inside = arm["environment"][SCENES_DIR_ENV]
+    mounts = [v.rsplit(":", 2) for v in arm["volumes"]]  # HOST:CONTAINER:MODE
+    assert ["${HYREACH_SCENES_HOST_DIR:-./scenes}", inside, "ro"] in mounts, arm["volumes"]
+    assert (COMPOSE.parent / "scenes").is_dir()  # the default: mounted as it is
+    for name in ("gateway", "perception", "planning", "control"):
+        assert SCENES_DIR_ENV not in compose["services"][name]["environment"], name
+    monkeypatch.setenv(SCENES_DIR_ENV, inside)
+    assert scenes_dirs_from_env() == (Path(inside),)
+    monkeypatch.setenv(SCENES_DIR_ENV, str(COMPOSE.parent / "scenes"))  # as mounted there
+    assert scene_catalog(None).dirs == ((COMPOSE.parent / "scenes"),)
 
 
 def test_gateway_command_is_the_server_module(compose: dict[str, Any]) -> None:

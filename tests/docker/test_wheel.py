@@ -416,6 +416,8 @@ def test_the_compose_services_start_from_the_wheel(installed: Installed, tmp_pat
                     env["HYREACH_API_KEY"] = key
                 if "HYREACH_DB_PATH" in env:
                     env["HYREACH_DB_PATH"] = str(tmp_path / "hyreach.db")
+                if "HYREACH_SCENES_DIR" in env:  # the arm's scenes volume: its default source
+                    env["HYREACH_SCENES_DIR"] = str(COMPOSE.parent / "scenes")
                 logs[name] = tmp_path / f"{name}.log"
                 procs[name] = installed.start(cmd, logs[name], env)
                 test = svc["healthcheck"]["test"]

@@ -1,5 +1,6 @@
 """REST routes: the key on every route but health (the API document and its pages too),
-clear 4xx for bad input, bounded bodies (chunked ones too), idempotency, paging, a full queue
+clear 4xx for bad input (a goal with a word the query reader does not know: 422 at once, naming
+it, nothing stored), bounded bodies (chunked ones too), idempotency, paging, a full queue
 429 with Retry-After; jobs on an arm that is not live end FAILED with that reason; without a
 live worker of every kind a reach needs, /readyz and POST /reach are 503 naming it."""
 
@@ -77,6 +78,46 @@ def test_bad_reach_requests_are_422(client: TestClient, body) -> None:
     assert "detail" in r.json()
 
 
+@pytest.mark.parametrize(
+    ("goal", "words"),
+    [("the flurb", ["'flurb'"]), ("the red flurb next to the zorks", ["'flurb'", "'zorks'"])],
+)
+def test_a_goal_with_an_unknown_word_is_422_at_once_naming_it(
+    client: TestClient, goal: str, words: list[str]
+) -> None:
+    t0 = time.monotonic()
+    r = client.post("/reach", json={"goal": goal, "arm_id": "nobody"}, headers=HEADERS)
+    took = time.monotonic() - t0
+    assert r.status_code == 422, r.text
+    assert took < 2.0
+    (err,) = r.json()["detail"]
+    assert err["loc"] == ["body", "goal"] and err["type"] == "unknown_words"
+    assert all(w in err["msg"] for w in words), err["msg"]
+    assert "apple" in err["msg"] and "mug" in err["msg"]  # what it does know
+    assert client.get("/reach", headers=HEADERS).json()["total"] == 0  # nothing stored
+    assert "hyreach_jobs_submitted_total 0.0" in client.get("/metrics", headers=HEADERS).text
+
+
+def test_a_goal_naming_no_object_or_colour_is_422(client: TestClient) -> None:
+    r = client.post("/reach", json={"goal": "the left one"}, headers=HEADERS)
+    assert r.status_code == 422, r.text
+    (err,) = r.json()["detail"]
+    assert err["type"] == "unreadable_goal" and "names no object or colour" in err["msg"]
+    assert client.get("/reach", headers=HEADERS).json()["total"] == 0
+
+
+@pytest.mark.parametrize(
+    "goal", ["the red apple behind the leaves", "the red one", "a blue block, top left"]
+)
+def test_known_phrases_and_colour_shape_descriptions_are_accepted(
+    client: TestClient, goal: str
+) -> None:
+    r = client.post("/reach", json={"goal": goal, "arm_id": "nobody"}, headers=HEADERS)
+    assert r.status_code == 202, r.text
+    listed = client.get("/reach", headers=HEADERS).json()["items"]
+    assert [j["request"]["goal"] for j in listed] == [goal]
+
+
 def test_malformed_json_and_bad_paths_are_4xx(client: TestClient) -> None:
     r = client.post(
         "/reach", content=b"{not json", headers={**HEADERS, "content-type": "application/json"}
@@ -130,11 +171,10 @@ def test_idempotency_key_returns_the_same_job(client: TestClient) -> None:
 
 
 def test_paging_and_cancel(client: TestClient) -> None:
+    goals = ["apple", "the pear", "a blue mug", "the red one", "green block, top left"]
     ids = [
-        client.post("/reach", json={"goal": f"g{i}", "arm_id": "nobody"}, headers=HEADERS).json()[
-            "id"
-        ]
-        for i in range(5)
+        client.post("/reach", json={"goal": g, "arm_id": "nobody"}, headers=HEADERS).json()["id"]
+        for g in goals
     ]
     for i in ids:
         wait_final(client, i)

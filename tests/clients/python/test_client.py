@@ -107,7 +107,8 @@ def test_wrong_key_raises_401(url: str) -> None:
 def test_async_client(url: str) -> None:
     async def go() -> None:
         async with AsyncHyReachClient(url, KEY) as c:
-            jobs = await asyncio.gather(*(c.reach(f"goal {i}", arm_id="ghost") for i in range(5)))
+            goals = ["apple", "pear", "the blue mug", "the red one", "a cube"]
+            jobs = await asyncio.gather(*(c.reach(g, arm_id="ghost") for g in goals))
             assert len({j.id for j in jobs}) == 5
             finals = []
             for j in jobs:
@@ -117,6 +118,35 @@ def test_async_client(url: str) -> None:
             assert all(f.type == "final" and f.data["state"] == "FAILED" for f in finals)
             assert (await c.job(jobs[0].id)).state.value == "FAILED"
             assert "arm" in await c.workers()
+
+    asyncio.run(go())
+
+
+def test_an_unknown_goal_word_is_one_clear_message(
+    url: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from clients.cli.main import main
+
+    with HyReachClient(url, KEY) as c:
+        before = c.jobs().total
+        with pytest.raises(GatewayError) as err:
+            c.reach("the flurb", arm_id="ghost")
+        assert err.value.status == 422
+        assert str(err.value).startswith("HTTP 422: goal: no idea what 'flurb' means: ")
+        assert "[{" not in str(err.value)  # the field errors, not their repr
+        cli = ["reach", "the flurb", "--arm", "ghost", "--url", url, "--api-key", KEY]
+        assert main([*cli, "--follow", "--out", str(tmp_path)]) == 2
+        out = capsys.readouterr()
+        assert out.err.startswith("hyreach: error: HTTP 422: goal: no idea what 'flurb' means")
+        assert "Traceback" not in out.err and out.out == ""
+        assert not list(tmp_path.iterdir())  # nothing followed, nothing saved
+        assert c.jobs().total == before
+
+    async def go() -> None:
+        async with AsyncHyReachClient(url, KEY) as a:
+            with pytest.raises(GatewayError) as aerr:
+                await a.reach("a red flurb", arm_id="ghost")
+            assert aerr.value.status == 422 and "'flurb'" in str(aerr.value)
 
     asyncio.run(go())
 

@@ -2,7 +2,14 @@
 
 import pytest
 
-from workers.perception.detection.query import MAX_QUERY_CHARS, QueryError, parse_query
+from workers.perception.detection.query import (
+    MAX_QUERY_CHARS,
+    QueryError,
+    UnknownWordsError,
+    parse_query,
+    read_known_query,
+)
+from workers.perception.detection.vocabulary import CATEGORIES
 
 
 @pytest.mark.parametrize(
@@ -32,6 +39,22 @@ def test_spatial_words_are_world_directions():
 def test_unknown_nouns_are_kept_not_guessed():
     q = parse_query("the giraffe")
     assert q.unknown == ("giraffe",) and q.category is None
+
+
+def test_a_known_read_refuses_unknown_words_naming_them_and_what_it_knows():
+    with pytest.raises(UnknownWordsError) as err:
+        read_known_query("the red giraffe near the zebras and the giraffe")
+    assert err.value.words == ("giraffe", "zebras")
+    msg = str(err.value)
+    assert msg.startswith("no idea what 'giraffe' or 'zebras' mean: ")
+    assert all(c in msg for c in CATEGORIES if c != "object")
+    with pytest.raises(UnknownWordsError, match="no idea what 'flurb' means: "):
+        read_known_query("flurb")
+
+
+@pytest.mark.parametrize("text", ["the red apple behind the leaves", "the red one", "blue block"])
+def test_a_known_read_accepts_known_words_and_colour_descriptions(text):
+    assert read_known_query(text) == parse_query(text)
 
 
 @pytest.mark.parametrize(

@@ -1,6 +1,7 @@
 """Natural-language goal text -> what to look for: colour bands, a category (shape, size) and
 spatial preferences. Unknown content words make the query name something this detector does
-not know, which is reported as such (and then detects nothing), never guessed at."""
+not know, which is reported as such (and then detects nothing), never guessed at;
+`read_known_query` refuses such a goal outright, naming the words (the gateway's check)."""
 
 from __future__ import annotations
 
@@ -22,6 +23,14 @@ MAX_QUERY_CHARS = 200
 
 class QueryError(HyReachError):
     """The goal text cannot be read as a description of an object (empty, too long, not text)."""
+
+
+class UnknownWordsError(QueryError):
+    """The goal has words the reader does not know (`words`), so it would detect nothing."""
+
+    def __init__(self, words: tuple[str, ...]) -> None:
+        self.words = tuple(dict.fromkeys(words))
+        super().__init__(unknown_words_message(self.words))
 
 
 @dataclass(frozen=True)
@@ -101,3 +110,24 @@ def parse_query(text: object) -> GoalQuery:
         spatial=tuple(spatial),
         unknown=tuple(unknown),
     )
+
+
+def unknown_words_message(words: tuple[str, ...]) -> str:
+    """What to tell a user whose goal has `words` the reader does not know, and what it does."""
+    quoted = [f"'{w}'" for w in words]
+    named = quoted[0] if len(quoted) == 1 else ", ".join(quoted[:-1]) + " or " + quoted[-1]
+    nouns = ", ".join(c for c in CATEGORIES if c != "object")
+    return (
+        f"no idea what {named} {'means' if len(quoted) == 1 else 'mean'}: the goal needs an "
+        f"object the reader knows ({nouns}) or a colour, with a shape if you like "
+        "('the red ball', 'the blue one')"
+    )
+
+
+def read_known_query(text: object) -> GoalQuery:
+    """`parse_query`, refusing a goal with a word the reader does not know (`UnknownWordsError`,
+    naming it): the detector would find nothing for it, however long the arm looked."""
+    q = parse_query(text)
+    if q.unknown:
+        raise UnknownWordsError(q.unknown)
+    return q
