@@ -152,7 +152,6 @@ def mark_body(grid: OccupancyGrid, visited: Array, arm: ArmDescription, margin: 
         return
     bb = backbone_points(np.asarray(visited, float), arm)
     v = grid.voxel
-    shape = np.array(grid.states.shape)
     for r in np.unique(bb.radii):
         pts = bb.points[:, bb.radii == r].reshape(-1, 3)
         reach = r + margin
@@ -160,11 +159,23 @@ def mark_body(grid: OccupancyGrid, visited: Array, arm: ArmDescription, margin: 
         off = np.stack(np.meshgrid(*[np.arange(-k, k + 1)] * 3, indexing="ij"), -1).reshape(-1, 3)
         off = off[np.linalg.norm(off * v, axis=1) <= reach]
         base = np.floor((pts - grid.origin) / v).astype(np.int64)
-        idx = (base[:, None, :] + off[None]).reshape(-1, 3)
-        idx = idx[np.all((idx >= 0) & (idx < shape), axis=1)]
-        sub = grid.states[idx[:, 0], idx[:, 1], idx[:, 2]]
-        idx = idx[sub != OCCUPIED]
-        grid.states[idx[:, 0], idx[:, 1], idx[:, 2]] = FREE
+        _free_balls(grid.states, np.unique(base, axis=0), np.ascontiguousarray(off, np.int64))
+
+
+@njit(cache=True)
+def _free_balls(
+    states: NDArray[np.uint8], centres: NDArray[np.int64], offsets: NDArray[np.int64]
+) -> None:
+    """Set FREE every non-occupied voxel at centres[c] + offsets[o] (voxel indices, (C, 3) and
+    (O, 3)) that lies in the grid."""
+    nx, ny, nz = states.shape
+    for c in range(centres.shape[0]):
+        for o in range(offsets.shape[0]):
+            i = centres[c, 0] + offsets[o, 0]
+            j = centres[c, 1] + offsets[o, 1]
+            m = centres[c, 2] + offsets[o, 2]
+            if 0 <= i < nx and 0 <= j < ny and 0 <= m < nz and states[i, j, m] != 2:
+                states[i, j, m] = 1
 
 
 def swept(visited: Array, steps: int) -> Array:

@@ -5,11 +5,12 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from bench.grid_bench import mark_body_whole_array
 from hyreach import DEFAULT_ARM
 from hyreach.backbone import backbone_points
 from hyreach.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from workers.perception.cloud import PointCloud
-from workers.perception.grid_builder import GridSettings, build_grid, fill_holes
+from workers.perception.grid_builder import GridSettings, build_grid, fill_holes, mark_body
 
 from .synthetic import PLANE_POINT, camera_grid, plane_axes, render_plane, texture
 
@@ -166,3 +167,18 @@ def test_a_textureless_patch_is_carved_up_to_its_outline_not_through_it():
     bare = build_grid(patchy, views, GridSettings(unseen_free=False, fill_holes=False))
     assert filled.lookup(np.stack([front, behind])).tolist() == [FREE, UNKNOWN]
     assert bare.lookup(front[None])[0] == UNKNOWN
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.0, 0.08))
+def test_the_body_is_carved_as_the_whole_array_reference_carves_it(seed, margin):
+    rng = np.random.default_rng(seed)
+    visited = HOME + np.c_[rng.uniform(-0.6, 0.6, (3, 6)), rng.uniform(0, 60, (3, 3))]
+    lower, upper = np.array([0.0, -0.5, 0.0]), np.array([1.0, 0.5, 0.8])
+    grid = OccupancyGrid.empty(lower, upper, 0.02, UNKNOWN)
+    grid.states[rng.random(grid.states.shape) < 0.2] = OCCUPIED
+    ref = OccupancyGrid(grid.states.copy(), grid.origin, grid.voxel)
+    mark_body(grid, visited, DEFAULT_ARM, margin)
+    mark_body_whole_array(ref, visited, margin)  # the first form (bench.grid_bench)
+    np.testing.assert_array_equal(grid.states, ref.states)
+    assert (grid.states == FREE).any()  # the body lies partly inside this box
