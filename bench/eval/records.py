@@ -48,6 +48,9 @@ class TrialRecord(BaseModel):
     soft_contacts_exec: int | None = None
     self_contacts: int | None = Field(None, description="truth: motions with self-contact")
     self_contacts_exec: int | None = Field(None, description="of those, during EXECUTING")
+    rigid_first_waypoint: int | None = Field(
+        None, description="the path waypoint after which a rigid link first touched, executing"
+    )
     self_pairs: list[str] = Field(
         default_factory=list, description='own link pairs seen touching ("link_3-soft_7")'
     )

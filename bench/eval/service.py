@@ -109,6 +109,13 @@ def record_from_events(
         contacts["visible_pixels"] = end.get("visible_pixels")
         # self-contact: in the score events of gateways since issue 18 (absent before)
         contacts |= {k: end[k] for k in ("self_contacts", "self_pairs") if k in end}
+        # the waypoint a rigid link first touched on, in the first execution that touched
+        firsts = [
+            e.data.get("rigid_first_waypoint")
+            for e in events
+            if e.type == "score" and e.data.get("phase") == "end"
+        ]
+        contacts["rigid_first_waypoint"] = next((f for f in firsts if f is not None), None)
         if before is not None:
             for k in ("rigid_contacts", "soft_contacts", "self_contacts"):
                 if k in end and k in before:

@@ -1,9 +1,12 @@
 """Evaluation-only scoring of a reach from the simulator's truth (the request's
 `options.score_object`, on an arm that serves the `truth` verb).
 
-The truth is read twice: once after the reset, before EXPLORING (Init. Delta), and once when
-the reach has ended, DONE or FAILED, with the arm where it stopped (SR@2cm, SR@Touch, Trans.
-Err, contacts). The values go only into the result and `score` events; no stage reads them.
+The truth is read once after the reset, before EXPLORING (Init. Delta), once when the reach
+has ended, DONE or FAILED, with the arm where it stopped (SR@2cm, SR@Touch, Trans. Err,
+contacts), at the marks between stages, and after each waypoint of an execution, for its
+rigid-contact count (the `end` event's `rigid_by_waypoint` and `rigid_first_waypoint`: which
+waypoint a rigid link first touched something on). The values go only into the result and
+`score` events; no stage reads them.
 
 For the evaluation's figures a scored reach also keeps tip-camera frames (the robot's own RGB,
 not truth) as artifacts `tip_start.png` (home, before EXPLORING), `tip_mid1.png`, `tip_mid2.png`
@@ -48,6 +51,8 @@ class Scorer:
         self.seconds = 0.0  # time spent scoring (kept out of the reach's own timings)
         self._frames: list[asyncio.Task[None]] = []
         self._mid: dict[int, str] = {}
+        self._rigid: list[asyncio.Task[tuple[int, int]]] = []  # (waypoint, rigid motions)
+        self._rigid_before: int | None = None  # rigid motions at the execution's mark
 
     async def frame(self, label: str) -> None:
         """Store the tip camera's current frame as artifact tip_<label>.png (best effort)."""
@@ -70,6 +75,15 @@ class Scorer:
         label = self._mid.pop(index, None)
         if label:
             self._frames.append(asyncio.ensure_future(self.frame(label)))
+        if self.available:
+            self._rigid.append(asyncio.ensure_future(self._rigid_after(index)))
+
+    async def _rigid_after(self, index: int) -> tuple[int, int]:
+        """(waypoint `index`, the truth's rigid-contact motions so far; -1 unread)."""
+        try:
+            return index, (await self._snapshot()).tally.rigid_motions
+        except (HyReachError, TimeoutError):
+            return index, -1
 
     async def _snapshot(self) -> TruthSnapshot:
         t0 = time.perf_counter()
@@ -114,6 +128,8 @@ class Scorer:
             snap = await self._snapshot()
         except (HyReachError, TimeoutError):
             return
+        if phase == "executing":
+            self._rigid_before = snap.tally.rigid_motions
         self.ctx.emit("score", phase=phase, available=True, **_facts(snap))
 
     async def finish(self, failed: bool = False) -> None:
@@ -123,6 +139,10 @@ class Scorer:
             return
         if self._frames:
             await asyncio.gather(*self._frames, return_exceptions=True)
+        rigid = sorted(r for r in await asyncio.gather(*self._rigid) if r[1] >= 0)
+        self._rigid = []
+        before = self._rigid_before
+        first = next((i for i, n in rigid if before is not None and n > before), None)
         try:
             snap = await self._snapshot()
         except (HyReachError, TimeoutError) as exc:
@@ -145,6 +165,8 @@ class Scorer:
             sr_2cm=sr_2cm(snap),
             sr_touch=sr_touch(snap),
             actuation=await self._actuation(),
+            rigid_by_waypoint=[list(r) for r in rigid],
+            rigid_first_waypoint=first,
             **_facts(snap),
         )
         await self.frame("end")

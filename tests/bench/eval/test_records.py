@@ -86,3 +86,19 @@ def test_execution_contacts_count_from_the_first_execution_on():
     ]
     r = record_from_events(spec, "arm0", "j", events, wall=10.0, started=0.0)
     assert r.rigid_contacts_exec == 1
+
+
+def test_the_first_rigid_touch_waypoint_is_the_first_executions_that_touched():
+    spec = trial_plan(["open"], ["ours"], 1, 0)[0]
+    base = {"available": True, "soft_contacts": 0, "rigid_contacts": 1}
+    end = {**base, "max_soft_links": 0, "rigid_objects": ["crate"], "soft_objects": []}
+    events = [
+        _ev(1, 0.0, "state", state="QUEUED"),
+        _ev(2, 6.1, "score", phase="executing", **base),
+        _ev(3, 7.0, "score", phase="end", **end, rigid_first_waypoint=None),
+        _ev(4, 8.0, "score", phase="end", **end, rigid_first_waypoint=7),
+        _ev(5, 9.0, "score", phase="end", **end, rigid_first_waypoint=2),
+        _ev(6, 9.5, "final", state="DONE", result={"sr_2cm": True, "rigid_contacts": 1}),
+    ]
+    r = record_from_events(spec, "arm0", "j", events, wall=10.0, started=0.0)
+    assert r.rigid_first_waypoint == 7
