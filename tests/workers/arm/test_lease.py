@@ -4,9 +4,11 @@ the holder while one is set."""
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -50,6 +52,26 @@ def _wait_token(session: zenoh.Session, key: str) -> None:
             return
         time.sleep(0.02)
     raise AssertionError(f"token {key} never seen")
+
+
+@contextlib.contextmanager
+def _planar_node(
+    settings: ZenohSettings, arm_id: str
+) -> Iterator[tuple[zenoh.Session, zenoh.Session, ArmBackend, Any, zenoh.Session]]:
+    """Arm node `arm_id` serving a planar arm reset into `open`, on its own session, and two
+    more sessions: (owners' session, client session, backend, served node, node session);
+    all closed afterwards (the owners' tokens with their session)."""
+    node_s, owner_s, cli_s = (open_session(settings) for _ in range(3))
+    backend = make_backend("planar")
+    backend.reset("open", 0)
+    served = serve_arm(node_s, arm_id, backend)
+    try:
+        yield owner_s, cli_s, backend, served, node_s
+    finally:
+        served.close()
+        backend.close()
+        for s in (cli_s, owner_s, node_s):
+            s.close()
 
 
 @pytest.fixture()
@@ -116,47 +138,39 @@ def test_the_arm_halts_when_its_holder_goes_away(node) -> None:
 def test_motion_from_a_non_holder_is_refused_until_release(
     hub: tuple[zenoh.Session, ZenohSettings],
 ) -> None:
-    _, settings = hub
-    node_s, owner_s, cli_s = (open_session(settings) for _ in range(3))
-    backend = make_backend("planar")
-    backend.reset("open", 0)
-    served = serve_arm(node_s, "a2", backend)
-    key, rival = owner_key("gw1", "job2"), owner_key("gw2", "job3")
-    tokens = [owner_s.liveliness().declare_token(k) for k in (key, rival)]
-    holder = ZenohArm(cli_s, "a2", owner=key)
-    anyone = ZenohArm(cli_s, "a2")  # a command-line tool: no lease
-    other = ZenohArm(cli_s, "a2", owner=rival)
-    u = _far(backend)
-    try:
-        _wait_live(anyone)
-        _wait_token(cli_s, key)
-        _wait_token(cli_s, rival)
-        anyone.actuate(u)  # no holder: accepted as ever
-        holder.acquire()
-        for proxy in (anyone, other):
-            with pytest.raises(BackendError, match="arm a2 is held by") as err:
-                proxy.actuate(u)
-            assert key in str(err.value)
-            with pytest.raises(BackendError, match="arm a2 is held by"):
-                proxy.reset("open", 0)
-        with pytest.raises(BackendError, match="held by"):
-            other.acquire()  # a live holder is not displaced
-        anyone.stop()  # stop is served to anyone
-        assert anyone.read_pose().T_world_tip.shape == (4, 4)  # so are the readings
-        assert holder.actuate(u).steps > 0  # the holder moves it
-        assert holder.release(wait_s=2.0)
-        anyone.actuate(u)  # released: accepted again
-        other.actuate(u)
-        with pytest.raises(BackendError, match="released"):
-            holder.actuate(u)  # a released lease moves nothing
-    finally:
-        for p in (holder, anyone, other):
-            p.close()
-        served.close()
-        backend.close()
-        del tokens
-        for s in (cli_s, owner_s, node_s):
-            s.close()
+    with _planar_node(hub[1], "a2") as (owner_s, cli_s, backend, _, _):
+        key, rival = owner_key("gw1", "job2"), owner_key("gw2", "job3")
+        tokens = [owner_s.liveliness().declare_token(k) for k in (key, rival)]
+        holder = ZenohArm(cli_s, "a2", owner=key)
+        anyone = ZenohArm(cli_s, "a2")  # a command-line tool: no lease
+        other = ZenohArm(cli_s, "a2", owner=rival)
+        u = _far(backend)
+        try:
+            _wait_live(anyone)
+            _wait_token(cli_s, key)
+            _wait_token(cli_s, rival)
+            anyone.actuate(u)  # no holder: accepted as ever
+            holder.acquire()
+            for proxy in (anyone, other):
+                with pytest.raises(BackendError, match="arm a2 is held by") as err:
+                    proxy.actuate(u)
+                assert key in str(err.value)
+                with pytest.raises(BackendError, match="arm a2 is held by"):
+                    proxy.reset("open", 0)
+            with pytest.raises(BackendError, match="held by"):
+                other.acquire()  # a live holder is not displaced
+            anyone.stop()  # stop is served to anyone
+            assert anyone.read_pose().T_world_tip.shape == (4, 4)  # so are the readings
+            assert holder.actuate(u).steps > 0  # the holder moves it
+            assert holder.release(wait_s=2.0)
+            anyone.actuate(u)  # released: accepted again
+            other.actuate(u)
+            with pytest.raises(BackendError, match="released"):
+                holder.actuate(u)  # a released lease moves nothing
+        finally:
+            for p in (holder, anyone, other):
+                p.close()
+            del tokens
 
 
 def test_a_holder_whose_token_drop_was_missed_is_replaced_at_the_next_acquire(
@@ -165,41 +179,33 @@ def test_a_holder_whose_token_drop_was_missed_is_replaced_at_the_next_acquire(
     """The node's watch misses the holder's DELETE (its subscriber gone, as the DELETE is lost
     in about one gateway kill in ten): the next owner's acquire finds by liveliness query that
     the old token is down and takes the arm; a live holder is still not displaced."""
-    _, settings = hub
-    node_s, owner_s, cli_s = (open_session(settings) for _ in range(3))
-    backend = make_backend("planar")
-    backend.reset("open", 0)
-    served = serve_arm(node_s, "a3", backend)
-    service = served._service  # type: ignore[attr-defined]
-    old, new, rival = owner_key("gw1", "job4"), owner_key("gw2", "job5"), owner_key("gw3", "j6")
-    old_token = owner_s.liveliness().declare_token(old)
-    tokens = [owner_s.liveliness().declare_token(k) for k in (new, rival)]
-    first = ZenohArm(cli_s, "a3", owner=old)
-    second = ZenohArm(cli_s, "a3", owner=new)
-    third = ZenohArm(cli_s, "a3", owner=rival)
-    try:
-        _wait_live(first)
-        for k in (old, new, rival):
-            _wait_token(cli_s, k)
-        first.acquire()
-        # the DELETE will not reach the watch: its subscriber now hears another key only
-        service._watch._sub.undeclare()
-        deaf = node_s.liveliness().declare_subscriber(owner_key("none", "none"), lambda _: None)
-        service._watch._sub = deaf
-        old_token.undeclare()
-        time.sleep(0.3)
-        assert service.holder == old and not service._watch.lost  # the miss, as in the bug
-        assert second.acquire() == new  # the stale holder found down and replaced
-        assert service.holder == new
-        with pytest.raises(BackendError, match="went away"):
-            first.actuate(_far(backend))  # the replaced owner moves nothing
-        with pytest.raises(BackendError, match="held by"):
-            third.acquire()  # a live holder is still not displaced
-    finally:
-        for p in (first, second, third):
-            p.close()
-        served.close()
-        backend.close()
-        del tokens
-        for s in (cli_s, owner_s, node_s):
-            s.close()
+    with _planar_node(hub[1], "a3") as (owner_s, cli_s, backend, served, node_s):
+        service = served._service
+        old, new, rival = owner_key("gw1", "job4"), owner_key("gw2", "job5"), owner_key("gw3", "j6")
+        old_token = owner_s.liveliness().declare_token(old)
+        tokens = [owner_s.liveliness().declare_token(k) for k in (new, rival)]
+        first = ZenohArm(cli_s, "a3", owner=old)
+        second = ZenohArm(cli_s, "a3", owner=new)
+        third = ZenohArm(cli_s, "a3", owner=rival)
+        try:
+            _wait_live(first)
+            for k in (old, new, rival):
+                _wait_token(cli_s, k)
+            first.acquire()
+            # the DELETE will not reach the watch: its subscriber now hears another key only
+            service._watch._sub.undeclare()
+            deaf = node_s.liveliness().declare_subscriber(owner_key("none", "none"), lambda _: None)
+            service._watch._sub = deaf
+            old_token.undeclare()
+            time.sleep(0.3)
+            assert service.holder == old and not service._watch.lost  # the miss, as in the bug
+            assert second.acquire() == new  # the stale holder found down and replaced
+            assert service.holder == new
+            with pytest.raises(BackendError, match="went away"):
+                first.actuate(_far(backend))  # the replaced owner moves nothing
+            with pytest.raises(BackendError, match="held by"):
+                third.acquire()  # a live holder is still not displaced
+        finally:
+            for p in (first, second, third):
+                p.close()
+            del tokens
