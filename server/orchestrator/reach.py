@@ -152,7 +152,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
             js = await arm.run("joint_state")
             here = np.r_[js.positions, js.pressures].astype(float)
         try:
-            plan, cand = await _plan_correction(
+            plan, cand, again = await _plan_correction(
                 ctx, scene.grid, here, fix.detection, detection, round_ + 1
             )
         except ReachFailedError as exc:  # the first verdict stands, where it was judged
@@ -160,7 +160,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
             for u in [*back[-2::-1], ended_at] if back else []:
                 await arm.run("actuate", u)
             break
-        detection = fix.detection
+        detection = again
         assert detection.target is not None
         ended = await _follow(ctx, arm, scene, scorer, plan, cand, detection)
         check = await _check(ctx, arm, scene, scorer, detection, plan, ended)
@@ -205,12 +205,12 @@ async def _plan_correction(
     fix: DetectionReply,
     followed: DetectionReply,
     round_no: int,
-) -> tuple[Plan, GoalCandidate]:
-    """Correction `round_no`'s plan from `here` (9,) to the `fix` detection; when that holds
-    only some of the `followed` detection's candidates (another side after a deflection) and
-    none of them plans, to all of them."""
+) -> tuple[Plan, GoalCandidate, DetectionReply]:
+    """Correction `round_no`'s plan from `here` (9,) to the `fix` detection, its candidate and
+    the detection planned to: when `fix` holds only some of the `followed` detection's
+    candidates (another side after a deflection) and none of them plans, `followed`."""
     try:
-        return await plan_reach(ctx, grid, here, fix)
+        return (*await plan_reach(ctx, grid, here, fix), fix)
     except ReachFailedError:
         narrowed = fix.target == followed.target and (
             fix.candidates != followed.candidates or fix.touch != followed.touch
@@ -219,7 +219,7 @@ async def _plan_correction(
             raise
         why = "no plan from another side: every side again"
         ctx.emit("correcting", round=round_no, why=why, moved_m=0.0, backed_through=0)
-        return await plan_reach(ctx, grid, here, followed)
+        return (*await plan_reach(ctx, grid, here, followed), followed)
 
 
 async def _check(
