@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import socket
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
+from types import MappingProxyType
 
 import httpx
 import pytest
@@ -22,7 +23,16 @@ from workers.runtime.node import token_key
 from workers.runtime.session import ZenohSettings, hub_settings, open_session
 
 KEY = "test-key-0123456789"
-HEADERS = {"X-API-Key": KEY}
+# read-only: starlette's TestClient.websocket_connect adds its own handshake headers
+# (sec-websocket-key among them) to the mapping it is given, and a shared dict changed so made
+# every later real client send two keys, which the gateway refuses (HTTP 400); give TestClient
+# a copy (`ws_headers`)
+HEADERS: Mapping[str, str] = MappingProxyType({"X-API-Key": KEY})
+
+
+def ws_headers() -> dict[str, str]:
+    """A fresh copy of `HEADERS` for `TestClient.websocket_connect`, which changes it."""
+    return dict(HEADERS)
 
 
 def free_port() -> int:

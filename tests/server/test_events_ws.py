@@ -11,7 +11,7 @@ from starlette.testclient import WebSocketDenialResponse
 from starlette.websockets import WebSocketDisconnect
 
 from server.schemas import JobState, ReachRequest
-from tests.server.conftest import HEADERS
+from tests.server.conftest import HEADERS, ws_headers
 
 JOB = "e" * 32
 
@@ -39,7 +39,7 @@ def test_no_key_closes_with_policy_violation(client: TestClient, job: str) -> No
 
 
 def test_unknown_job(client: TestClient, job: str) -> None:
-    with client.websocket_connect(f"/reach/{'f' * 32}/events", headers=HEADERS) as ws:
+    with client.websocket_connect(f"/reach/{'f' * 32}/events", headers=ws_headers()) as ws:
         with pytest.raises(WebSocketDisconnect) as err:
             ws.receive_json()
         assert err.value.code == 4404
@@ -49,7 +49,7 @@ def test_unknown_job(client: TestClient, job: str) -> None:
 def test_bad_after_is_400_before_the_handshake(client: TestClient, job: str, after: str) -> None:
     with (
         pytest.raises(WebSocketDenialResponse) as err,
-        client.websocket_connect(f"/reach/{job}/events?after={after}", headers=HEADERS),
+        client.websocket_connect(f"/reach/{job}/events?after={after}", headers=ws_headers()),
     ):
         pass
     assert err.value.status_code == 400
@@ -62,7 +62,7 @@ def test_an_ended_job_closes_when_nothing_is_left(client: TestClient, job: str, 
     gw = client.app.state.gateway  # type: ignore[attr-defined]
     gw.store.set_state(job, JobState.FAILED, "test")
     client.portal.call(gw.bus.publish, job, "final", {"state": "FAILED"})  # type: ignore[union-attr]
-    with client.websocket_connect(f"/reach/{job}/events?after={after}", headers=HEADERS) as ws:
+    with client.websocket_connect(f"/reach/{job}/events?after={after}", headers=ws_headers()) as ws:
         with pytest.raises(WebSocketDisconnect) as err:
             ws.receive_json()
         assert err.value.code == 1000
@@ -88,7 +88,7 @@ def test_replay_after_n_then_live(client: TestClient, job: str, after: int) -> N
             ws.receive_json()
         assert err.value.code == 1000
     # reconnecting after the final event replays only what is missing, then closes
-    with client.websocket_connect(f"/reach/{job}/events?after=12", headers=HEADERS) as ws:
+    with client.websocket_connect(f"/reach/{job}/events?after=12", headers=ws_headers()) as ws:
         assert [ws.receive_json()["seq"] for _ in range(2)] == [13, 14]
         with pytest.raises(WebSocketDisconnect):
             ws.receive_json()

@@ -60,11 +60,6 @@ def until_reconstructing(event: dict) -> bool:
     return event["type"] == "state" and event["data"]["state"] == "RECONSTRUCTING"
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="open: in full-suite runs on a fresh clone the event socket is sometimes refused with "
-    "HTTP 400 'invalid Sec-WebSocket-Key header: multiple values' (cause not found; passes alone)",
-)
 def test_perception_worker_killed_mid_call_fails_over_then_none_left_fails(
     stack: Stack, http: httpx.Client
 ) -> None:

@@ -11,7 +11,7 @@ from server.app import create_app
 from server.schemas import JobState, ReachRequest, ReachResult
 from server.settings import GatewaySettings
 from server.store import JobStore
-from tests.server.conftest import HEADERS
+from tests.server.conftest import HEADERS, ws_headers
 
 
 def test_sequence_numbers_are_per_job_and_gap_free(tmp_path: Path) -> None:
@@ -47,7 +47,7 @@ def test_restart_loses_nothing_and_interrupts_running_jobs(
     with TestClient(create_app(settings)) as c:
         job = c.get(f"/reach/{running}", headers=HEADERS).json()
         assert job["state"] == "FAILED" and job["reason"] == "interrupted"
-        with c.websocket_connect(f"/reach/{running}/events", headers=HEADERS) as ws:
+        with c.websocket_connect(f"/reach/{running}/events", headers=ws_headers()) as ws:
             events = [ws.receive_json() for _ in range(7)]
         assert [e["seq"] for e in events] == list(range(1, 8))
         assert [e["type"] for e in events[:5]] == [
