@@ -30,6 +30,9 @@ class ContactTally(BaseModel):
     soft_samples: int = Field(0, ge=0, description="samples with a soft-segment contact")
     max_soft_links: int = Field(0, ge=0, description="most soft links in contact at once")
     rigid_objects: tuple[str, ...] = ()
+    rigid_parts: tuple[str, ...] = Field(
+        (), description='which rigid link touched which object ("link_6:crate")'
+    )
     soft_objects: tuple[str, ...] = ()
     self_motions: int = Field(0, ge=0, description="motions in which the arm touched itself")
     self_samples: int = Field(0, ge=0, description="samples with a self-contact")

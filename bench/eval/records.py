@@ -56,6 +56,9 @@ class TrialRecord(BaseModel):
     )
     max_soft_links: int | None = Field(None, description="most soft links in contact at once")
     rigid_objects: list[str] = Field(default_factory=list, description="touched by rigid links")
+    rigid_parts: list[str] = Field(
+        default_factory=list, description='which rigid link touched which object ("link_6:crate")'
+    )
     soft_objects: list[str] = Field(default_factory=list)
     visible_pixels: int | None = None
     reached: bool | None = None

@@ -106,6 +106,8 @@ def record_from_events(
     contacts: dict[str, Any] = {}
     if end.get("available"):
         contacts = {k: end.get(k) for k in ("max_soft_links", "rigid_objects", "soft_objects")}
+        if "rigid_parts" in end:  # in the score events since session 11
+            contacts["rigid_parts"] = end["rigid_parts"]
         contacts["visible_pixels"] = end.get("visible_pixels")
         # self-contact: in the score events of gateways since issue 18 (absent before)
         contacts |= {k: end[k] for k in ("self_contacts", "self_pairs") if k in end}

@@ -36,6 +36,7 @@ def _facts(s: TruthSnapshot) -> dict[str, Any]:
         "soft_contacts": s.tally.soft_motions,
         "max_soft_links": s.tally.max_soft_links,
         "rigid_objects": list(s.tally.rigid_objects),
+        "rigid_parts": list(s.tally.rigid_parts),
         "soft_objects": list(s.tally.soft_objects),
         "self_contacts": s.tally.self_motions,
         "self_pairs": list(s.tally.self_pairs),

@@ -294,7 +294,9 @@ class PyBulletArm:
 
     def _sample_contacts(self, pb: Any) -> None:
         """One sample of the truth contact tally: the scene contacts and the self-contacts."""
-        self.contact_tally.sample(pb, self._arm_id, self._tally_links, self._bodies.names)
+        self.contact_tally.sample(
+            pb, self._arm_id, self._tally_links, self._bodies.names, self._link_names
+        )
         self.contact_tally.sample_self(pb, self._arm_id, self._self_pairs)
 
     def _hold(self, pb: Any) -> None:

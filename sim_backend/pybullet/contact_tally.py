@@ -120,6 +120,7 @@ class ContactAccumulator:
     soft_samples: int = 0
     max_soft_links: int = 0
     rigid_objects: set[str] = field(default_factory=set)
+    rigid_parts: set[str] = field(default_factory=set)
     soft_objects: set[str] = field(default_factory=set)
     self_motions: int = 0
     self_samples: int = 0
@@ -128,9 +129,17 @@ class ContactAccumulator:
     _soft_now: bool = False
     _self_now: bool = False
 
-    def sample(self, pb: Any, arm_id: int, soft_links: set[int], names: dict[int, str]) -> None:
+    def sample(
+        self,
+        pb: Any,
+        arm_id: int,
+        soft_links: set[int],
+        names: dict[int, str],
+        link_names: dict[int, str] | None = None,
+    ) -> None:
         """Read the current contacts of body `arm_id`; links in `soft_links` are the soft
-        segment (and the tip), every other link is rigid."""
+        segment (and the tip), every other link is rigid (named by `link_names`, by link
+        index, in `rigid_parts`)."""
         self.samples += 1
         rigid = soft = False
         links: set[int] = set()
@@ -146,6 +155,8 @@ class ContactAccumulator:
             else:
                 rigid = True
                 self.rigid_objects.add(name)
+                part = (link_names or {}).get(link, f"#{link}")
+                self.rigid_parts.add(f"{part}:{name}")
         self.rigid_samples += rigid
         self.soft_samples += soft
         self.max_soft_links = max(self.max_soft_links, len(links))
@@ -176,6 +187,7 @@ class ContactAccumulator:
             soft_samples=self.soft_samples,
             max_soft_links=self.max_soft_links,
             rigid_objects=tuple(sorted(self.rigid_objects)),
+            rigid_parts=tuple(sorted(self.rigid_parts)),
             soft_objects=tuple(sorted(self.soft_objects)),
             self_motions=self.self_motions,
             self_samples=self.self_samples,

@@ -109,3 +109,22 @@ def test_contact_with_the_tip_is_touch(arm):
     assert s.surface_distance_m < 0.01  # the tip point sits inside the segment's last link
     assert s.rigid_now == () and s.tally.rigid_motions == 0
     assert s.tally.soft_motions >= 1 and "ball" in s.tally.soft_objects  # pushed at the reset
+
+
+def test_a_rigid_contact_names_the_link_and_the_object(arm):
+    """A box where the wrist is at home: the tally says which rigid link touched it."""
+    from hyreach import DEFAULT_ARM
+    from hyreach.backbone import backbone_points
+
+    bb = backbone_points(np.asarray(HOME, float)[None], DEFAULT_ARM)
+    wrist = bb.points[0, DEFAULT_ARM.backbone.n_rigid - 3]
+    scene = _scene(BALL).model_dump()
+    scene["objects"] = [
+        {"type": "box", "name": "post", "position": wrist.tolist(), "size": [0.03, 0.03, 0.03],
+         "material": MAT}
+    ]  # fmt: skip
+    arm.reset(Scene.model_validate(scene), 0)
+    t = arm.truth.snapshot("ball").tally
+    assert t.rigid_motions >= 1 and "post" in t.rigid_objects
+    parts = [p for p in t.rigid_parts if p.endswith(":post")]
+    assert parts and all(not p.startswith("#") for p in parts), t.rigid_parts  # URDF names
