@@ -72,8 +72,15 @@ class _Probe(ContactAccumulator):
         self.links = [*links, arm._tip_idx]
         self.s = np.r_[(np.arange(n) + 0.5) * length / n, length]
 
-    def sample(self, pb: Any, arm_id: int, soft_links: set[int], names: dict[int, str]) -> None:
-        super().sample(pb, arm_id, soft_links, names)
+    def sample(
+        self,
+        pb: Any,
+        arm_id: int,
+        soft_links: set[int],
+        names: dict[int, str],
+        link_names: dict[int, str] | None = None,
+    ) -> None:
+        super().sample(pb, arm_id, soft_links, names, link_names)
         if self._soft_now or self._rigid_now:
             return  # a contact bends the body: that is not the model's error
         a = self.arm
