@@ -50,6 +50,21 @@ class PyBulletConfig(BaseModel):
     settle_velocity: float = Field(0.02, gt=0, description="rad/s, every joint below this")
     settle_time: float = Field(0.05, gt=0, description="s of calm needed to call it settled")
     max_time: float = Field(6.0, gt=0, description="simulated-time budget per actuate call, s")
+    joint_profile: Literal["target", "min-jerk"] = Field(
+        "target",
+        description="how the rigid joints are driven to a command: 'target' sets the end "
+        "position, each joint's speed capped so all arrive together (the PD motors overshoot: "
+        "the shoulder by 3 deg on a 4 deg move); 'min-jerk' feeds a setpoint along the straight "
+        "joint-space line every physics step, as a UR controller does (no overshoot; see "
+        "docs/RESULTS.md, session 11, before making it the default)",
+    )
+    joint_acceleration: float = Field(
+        10.0,
+        gt=0,
+        le=100.0,
+        description="rad/s^2, the rigid joints' peak acceleration under 'min-jerk' (a UR arm "
+        "allows about 10-40)",
+    )
     rigid_only: bool = Field(False, description="replace the soft segment by a rigid link")
     sensor_seed: int | None = Field(None, description="noise seed; None: derived from reset seed")
     capture_pose_samples: int = Field(

@@ -1,7 +1,11 @@
 """The PyBullet emulation of the hybrid arm (headless, DIRECT mode).
 
-The rigid joints are position-controlled, every joint's speed scaled so that all arrive
-together (a straight line in joint space, as `movej` moves a UR arm), the slowest at its limit.
+The rigid joints are position-controlled, every joint's speed capped so that all arrive
+together (about a straight line in joint space, as `movej` moves a UR arm), the slowest at its
+limit; the PD motors overshoot on the way (the shoulder by 3 degrees on a 4 degree move, the
+forearm 4 cm off the line). `PyBulletConfig.joint_profile = "min-jerk"` feeds instead a
+setpoint along the straight line every physics step (a minimum-jerk profile within the joints'
+velocity limits and a peak acceleration), as a UR controller does: no overshoot.
 The soft segment is a chain of short links (see `sim_backend.pybullet.urdf`) whose joints carry
 a stiffening torsional spring, damping and the chambers' bending moment each physics step;
 gravity and contacts shape it, so it departs from the constant-curvature model just as hardware
@@ -44,6 +48,8 @@ def default_cache_dir() -> Path:
 
 
 MIN_SPEED_SHARE = 0.02  # of a joint's velocity limit: the least it is allowed, so none stalls
+PEAK_SPEED = 1.875  # a minimum-jerk profile's peak speed over its mean speed
+PEAK_ACCELERATION = 5.7735  # its peak acceleration over distance / duration^2 (10 / sqrt(3))
 
 
 def synchronised_speeds(delta: Array, v_max: Array) -> Array:
@@ -54,6 +60,23 @@ def synchronised_speeds(delta: Array, v_max: Array) -> Array:
     if duration <= 0.0:
         return np.asarray(v_max, dtype=float).copy()
     return np.maximum(np.abs(delta) / duration, MIN_SPEED_SHARE * v_max)
+
+
+def move_duration(delta: Array, v_max: Array, a_max: float) -> float:
+    """Seconds for a minimum-jerk move by `delta` (6,) rad that keeps every joint within its
+    velocity limit `v_max` (6,) rad/s and the acceleration `a_max` rad/s^2 (the joint that
+    needs longest sets it); every joint arrives together."""
+    d = np.abs(delta)
+    by_speed = PEAK_SPEED * float(np.max(d / v_max))
+    by_acceleration = float(np.sqrt(PEAK_ACCELERATION * np.max(d) / a_max))
+    return max(by_speed, by_acceleration)
+
+
+def min_jerk(tau: float) -> tuple[float, float]:
+    """Share of the move done, and its rate (1/unit time), at `tau` in [0, 1] of a
+    minimum-jerk profile (10 t^3 - 15 t^4 + 6 t^5): at rest at both ends."""
+    t = min(max(tau, 0.0), 1.0)
+    return t**3 * (10.0 - 15.0 * t + 6.0 * t * t), 30.0 * t * t * (1.0 - t) ** 2
 
 
 class PyBulletArm:
@@ -235,27 +258,13 @@ class PyBulletArm:
             pb = self._require_reset()
             cfg = self.config
             q_now = np.array([pb.getJointState(self._arm_id, j)[0] for j in self._rigid_idx])
-            speeds = synchronised_speeds(
-                clip.applied[:N_JOINTS] - q_now,
-                np.array([spec.max_velocity for spec in self.arm.rigid.joints]),
-            )
-            for j, q, spec, v in zip(
-                self._rigid_idx,
-                clip.applied[:N_JOINTS],
-                self.arm.rigid.joints,
-                speeds,
-                strict=True,
-            ):
-                pb.setJointMotorControl2(
-                    self._arm_id,
-                    j,
-                    pb.POSITION_CONTROL,
-                    targetPosition=float(q),
-                    force=spec.max_effort,
-                    maxVelocity=float(v),
-                    positionGain=0.3,
-                    velocityGain=1.0,
-                )
+            delta = clip.applied[:N_JOINTS] - q_now
+            v_max = np.array([spec.max_velocity for spec in self.arm.rigid.joints])
+            if cfg.joint_profile == "min-jerk":
+                duration = move_duration(delta, v_max, cfg.joint_acceleration)
+            else:
+                duration = 0.0
+                self._target(pb, clip.applied[:N_JOINTS], synchronised_speeds(delta, v_max))
             self._pressures = clip.applied[N_JOINTS:].copy()
             self._stop.clear()  # stop() halts the motion in progress, not a later one
             calm_needed = max(1, round(cfg.settle_time / cfg.time_step))
@@ -268,11 +277,14 @@ class PyBulletArm:
                     stopped = True
                     self._hold(pb)
                     break
+                moving = steps * cfg.time_step < duration
+                if moving:
+                    self._setpoint(pb, q_now, delta, duration, (steps + 1) * cfg.time_step)
                 speed = self._control_step(pb, m_xy)
                 pb.stepSimulation()
                 steps += 1
                 self._sim_time += cfg.time_step
-                calm = calm + 1 if speed < cfg.settle_velocity else 0
+                calm = calm + 1 if speed < cfg.settle_velocity and not moving else 0
                 if calm >= calm_needed:
                     settled = True
                     break
@@ -298,6 +310,40 @@ class PyBulletArm:
             pb, self._arm_id, self._tally_links, self._bodies.names, self._link_names
         )
         self.contact_tally.sample_self(pb, self._arm_id, self._self_pairs)
+
+    def _target(self, pb: Any, q: Array, speeds: Array) -> None:
+        """Command the rigid joints to `q` (6,) rad, each at most at its speed in `speeds`."""
+        for j, qj, spec, v in zip(self._rigid_idx, q, self.arm.rigid.joints, speeds, strict=True):
+            pb.setJointMotorControl2(
+                self._arm_id,
+                j,
+                pb.POSITION_CONTROL,
+                targetPosition=float(qj),
+                force=spec.max_effort,
+                maxVelocity=float(v),
+                positionGain=0.3,
+                velocityGain=1.0,
+            )
+
+    def _setpoint(self, pb: Any, q0: Array, delta: Array, duration: float, t: float) -> None:
+        """Command the rigid joints to where the minimum-jerk move from `q0` by `delta` (6,)
+        rad over `duration` s is at time `t` s, with its velocity as the motors' target."""
+        share, rate = (1.0, 0.0) if duration <= 0.0 else min_jerk(t / duration)
+        speed = 0.0 if duration <= 0.0 else rate / duration
+        for j, q, v, spec in zip(
+            self._rigid_idx, q0 + share * delta, speed * delta, self.arm.rigid.joints, strict=True
+        ):
+            pb.setJointMotorControl2(
+                self._arm_id,
+                j,
+                pb.POSITION_CONTROL,
+                targetPosition=float(q),
+                targetVelocity=float(v),
+                force=spec.max_effort,
+                maxVelocity=spec.max_velocity,
+                positionGain=0.3,
+                velocityGain=1.0,
+            )
 
     def _hold(self, pb: Any) -> None:
         """Freeze the rigid joints where they are (the soft segment keeps its pressures)."""

@@ -99,3 +99,57 @@ def test_rigid_only_does_not_bend():
         np.testing.assert_allclose(a.truth.true_tip_pose()[:3, 3], before[:3, 3], atol=1e-3)
         # the rigid link reaches where the straight model says
         np.testing.assert_allclose(before[:3, 3], tip_pose(HOME, a.arm)[0][:3, 3], atol=5e-3)
+
+
+def _tracked(arm: PyBulletArm, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The rigid joint angles (K, 6) at every physics step of the move from `a` to `b` (9,),
+    and whether it settled."""
+    arm.actuate(a)
+    seen = []
+    step = arm._control_step
+
+    def recording(pb, m):
+        seen.append(arm.joint_state().positions)
+        return step(pb, m)
+
+    arm._control_step = recording
+    try:
+        report = arm.actuate(b)
+    finally:
+        del arm._control_step
+    return np.array(seen), report.settled
+
+
+@pytest.mark.parametrize("profile", ["target", "min-jerk"])
+def test_how_far_a_small_move_strays_from_the_straight_joint_space_line(profile):
+    """A small move (4 degrees of shoulder, a plan's step): under `min-jerk` setpoints no joint
+    strays 2 mrad from the straight line to the target (what the planner checks) nor goes past
+    it; driven at the target alone (`target`, the default) the shoulder overshoots by more than
+    20 mrad (measured 55: the forearm 4 cm off the line)."""
+    from hyreach.arm_description import N_JOINTS
+
+    a = HOME.copy()
+    b = a + np.array([0.017, 0.073, -0.047, -0.008, 0.007, -0.008, 0, 0, 0])
+    with PyBulletArm(PyBulletConfig(joint_profile=profile)) as arm:
+        arm.reset("open", seed=0)
+        seen, settled = _tracked(arm, a, b)
+    q0, d = seen[0], b[:N_JOINTS] - seen[0]
+    share = np.clip((seen - q0) @ d / (d @ d), 0.0, None)
+    off = np.abs(seen - (q0 + np.minimum(share, 1.0)[:, None] * d)).max()
+    past = (share.max() - 1.0) * np.abs(d).max()  # rad beyond the target, largest joint
+    assert settled
+    if profile == "min-jerk":
+        assert off < 2e-3 and past < 2e-3
+    else:
+        assert max(off, past) > 20e-3
+
+
+def test_a_move_takes_what_its_speed_and_acceleration_limits_allow():
+    from sim_backend.pybullet.backend import PEAK_SPEED, min_jerk, move_duration
+
+    v = np.full(6, 3.0)
+    small, big = np.r_[0.07, np.zeros(5)], np.r_[3.0, np.zeros(5)]
+    assert move_duration(small, v, 10.0) == pytest.approx(np.sqrt(5.7735 * 0.07 / 10.0), rel=1e-3)
+    assert move_duration(big, v, 100.0) == pytest.approx(PEAK_SPEED * 1.0)  # speed-limited
+    assert min_jerk(0.0) == (0.0, 0.0) and min_jerk(1.0) == (1.0, 0.0)
+    assert min_jerk(0.5)[0] == pytest.approx(0.5) and min_jerk(0.5)[1] == pytest.approx(PEAK_SPEED)
