@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hyreach import DEFAULT_ARM
+from hyreach.scene.schema import Scene
 from hyreach.se3 import Array
 from hyreach.state import CameraView
 from sim_backend.pybullet.backend import PyBulletArm
@@ -48,11 +49,14 @@ def look_at(eye: Array, target: Array, roll: float = 0.0) -> Array:
 
 
 def scene_views(
-    scene: str, seed: int = 0, per_object: int = 2, min_pixels: int = 150
+    scene: str | Scene, seed: int = 0, per_object: int = 2, min_pixels: int = 150
 ) -> Iterator[LabelledView]:
     """Up to `per_object` views per goal object in which it covers at least `min_pixels`
-    pixels, with every goal object's mask in each view."""
-    inst = instantiate(load_scene(scene), seed)
+    pixels, with every goal object's mask in each view (`scene`: a built-in name, a file, or
+    a scene, e.g. a generated one; the views are labelled with its name)."""
+    loaded = load_scene(scene)
+    label = scene if isinstance(scene, str) else loaded.name
+    inst = instantiate(loaded, seed)
     rng = np.random.default_rng(seed)
     with PyBulletArm() as arm:
         arm.reset(inst.scene, seed)
@@ -82,7 +86,7 @@ def scene_views(
                 if masks.get(goal.name, np.zeros(1)).sum() < min_pixels:
                     continue
                 view = CameraView(frame.rgb, T, DEFAULT_ARM.camera.K, 0.0)
-                yield LabelledView(scene, view, masks, categories)
+                yield LabelledView(label, view, masks, categories)
                 found += 1
                 if found == per_object:
                     break
