@@ -35,7 +35,7 @@ def _app():
 
 
 APP, HUB = _app()
-schema = schemathesis.openapi.from_asgi("/openapi.json", APP, headers=HEADERS)  # keyed too
+schema = schemathesis.openapi.from_asgi("/openapi.json", APP, headers=dict(HEADERS))  # keyed too
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -76,7 +76,7 @@ def test_no_server_errors(case: schemathesis.Case) -> None:
     # every check but negative_data_rejection: it counts an unknown query parameter, which
     # the routes ignore, as invalid data accepted
     case.call_and_validate(
-        headers=HEADERS,
+        headers=dict(HEADERS),  # a copy: the client adds its own headers to the mapping
         additional_checks=[valid_data_accepted],
         excluded_checks=[negative_data_rejection, positive_data_acceptance],
     )
