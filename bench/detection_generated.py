@@ -60,7 +60,7 @@ def run(split: str, n: int, per_object: int) -> dict[str, DetectionScore]:
         phrases = phrases_of(seed)
         goals = {g.name: g for g in scene.goals}
         all_score = score_views(views, {scene.name: phrases}, det)
-        _add(scores["all"], all_score)
+        scores["all"].add(all_score)
         for name, g in goals.items():
             own = [(p, gn) for p, gn in phrases if gn == name]
             s = score_views(views, {scene.name: own}, det)
@@ -69,17 +69,8 @@ def run(split: str, n: int, per_object: int) -> dict[str, DetectionScore]:
                 f"shape:{KINDS[g.category].form}",
                 f"noun:{'known' if known_noun(g.category) else 'unknown'}",
             ):
-                _add(scores[key], s)
+                scores[key].add(s)
     return dict(scores)
-
-
-def _add(into: DetectionScore, s: DetectionScore) -> None:
-    into.tp += s.tp
-    into.fp += s.fp
-    into.fn += s.fn
-    into.tn += s.tn
-    into.latencies += s.latencies
-    into.misses += s.misses
 
 
 def main() -> None:

@@ -37,6 +37,15 @@ class DetectionScore:
     latencies: list[float] = field(default_factory=list)
     misses: list[str] = field(default_factory=list)
 
+    def add(self, other: DetectionScore) -> None:
+        """Count `other`'s outcomes, latencies and misses in this score too."""
+        self.tp += other.tp
+        self.fp += other.fp
+        self.fn += other.fn
+        self.tn += other.tn
+        self.latencies += other.latencies
+        self.misses += other.misses
+
     @property
     def precision(self) -> float:
         return self.tp / max(1, self.tp + self.fp)
