@@ -20,7 +20,11 @@ class GoalCandidate(BaseModel):
         None, description="centre of the goal object, m (its voxels may be touched freely)"
     )
     target_radius: float = Field(0.0, ge=0, le=0.3, description="goal object radius, m")
-    angle_tolerance: float = Field(0.6, gt=0, le=np.pi, description="rad")
+    # the tip tangent (the camera's axis) within this of `approach`: under the camera's smaller
+    # half field of view (26.8 deg) less the located centre's error, so a reach that ends on
+    # the goal has it in view (at 0.6 rad, 34 deg, two development reaches ended touching a goal
+    # whose centre was out of view: docs/RESULTS.md, session 11)
+    angle_tolerance: float = Field(0.4, gt=0, le=np.pi, description="rad")
 
     @field_validator("position", "approach", "target")
     @classmethod

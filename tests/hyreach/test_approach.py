@@ -136,3 +136,17 @@ def test_surface_distances_fall_back_to_the_sphere_where_no_point_is_near():
     assert abs(surface_distances(np.zeros(3), 0.04, up, top)[0] - 0.0195) < 1e-12  # their mean
     assert surface_distances(np.zeros(3), 0.04, side, top)[0] == 0.04
     assert surface_distances(np.zeros(3), 0.04, up, np.zeros((0, 3)))[0] == 0.04
+
+
+def test_a_candidates_approach_cone_keeps_the_goal_in_the_cameras_view():
+    """The camera looks along the tip: a goal configuration within a candidate's cone has the
+    goal's centre inside the camera's smaller half field of view, with room for the located
+    centre's error (SR@2cm needs the goal in view)."""
+    import math
+
+    from hyreach import DEFAULT_ARM
+    from hyreach.goals import GoalCandidate
+
+    cam = DEFAULT_ARM.camera
+    half_fov = math.radians(min(cam.hfov_deg, cam.vfov_deg) / 2)
+    assert GoalCandidate(position=(0.0, 0.0, 0.0)).angle_tolerance <= half_fov - math.radians(3)
