@@ -15,10 +15,12 @@ from __future__ import annotations
 import argparse
 import time
 from collections import defaultdict
+from dataclasses import replace
 
 import numpy as np
 
 from bench.detection_score import DetectionScore, percentile_ms, score_views
+from sim_backend.scenes import instantiate
 from sim_backend.scenes.generator import COLOURS, KINDS, generate, split_seeds
 from workers.perception.detection.detector import ColourShapeDetector
 from workers.perception.detection.query import parse_query
@@ -35,12 +37,12 @@ def known_noun(category: str) -> bool:
 def phrases_of(seed: int) -> list[tuple[str, str]]:
     """(phrase, goal name, "" when absent) for the generated scene of `seed`: two phrasings
     of each object and `ABSENT_PER_SCENE` colour-category pairs no object of the scene has."""
-    scene = generate(seed)
+    goals = instantiate(generate(seed), seed).goals  # the plant's fruits included
     out: list[tuple[str, str]] = []
-    for g in scene.goals:
+    for g in goals:
         out.append((f"the {g.name}", g.name))
         out.append((f"reach the {g.colour} {g.category} please", g.name))
-    present = {(g.colour, g.category) for g in scene.goals}
+    present = {(g.colour, g.category) for g in goals}
     rng = np.random.default_rng([seed, 7])
     pairs = [(c, k) for k in sorted(KINDS) for c in KINDS[k].colours if (c, k) not in present]
     for i in rng.choice(len(pairs), ABSENT_PER_SCENE, replace=False):
@@ -49,16 +51,18 @@ def phrases_of(seed: int) -> list[tuple[str, str]]:
     return out
 
 
-def run(split: str, n: int, per_object: int) -> dict[str, DetectionScore]:
+def run(
+    split: str, n: int, per_object: int, detector: ColourShapeDetector | None = None
+) -> dict[str, DetectionScore]:
     """Scores keyed "all", "colour:<family>", "shape:<form>", "noun:known|unknown" (each
     positive phrasing counted under its object's attributes; absent ones under "all" only)."""
-    det = ColourShapeDetector()
+    det = detector or ColourShapeDetector()
     scores: dict[str, DetectionScore] = defaultdict(DetectionScore)
     for seed in split_seeds(split, n):
         scene = generate(seed)
         views: list[LabelledView] = list(scene_views(scene, seed, per_object=per_object))
         phrases = phrases_of(seed)
-        goals = {g.name: g for g in scene.goals}
+        goals = {g.name: g for g in instantiate(scene, seed).goals}
         all_score = score_views(views, {scene.name: phrases}, det)
         scores["all"].add(all_score)
         for name, g in goals.items():
@@ -78,9 +82,16 @@ def main() -> None:
     ap.add_argument("--split", default="test", choices=("train", "dev", "test"))
     ap.add_argument("--scenes", type=int, default=40)
     ap.add_argument("--per-object", type=int, default=2)
+    ap.add_argument("--threshold", type=float, help="the detector's lowest score (its default)")
+    ap.add_argument("--weights", help="region classifier weights (default: the shipped ones)")
     args = ap.parse_args()
+    det = ColourShapeDetector()
+    if args.threshold is not None:
+        det = replace(det, threshold=args.threshold)
+    if args.weights:
+        det = replace(det, weights=args.weights)
     t0 = time.time()
-    scores = run(args.split, args.scenes, args.per_object)
+    scores = run(args.split, args.scenes, args.per_object, det)
     print(f"{args.split} split, first {args.scenes} scenes, {time.time() - t0:.0f} s")
     print("| slice | positives | precision | recall | detect p50 (ms) |")
     print("| --- | --- | --- | --- | --- |")

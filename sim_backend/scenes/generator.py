@@ -1,8 +1,9 @@
 """Procedural scenes for training and evaluating open-vocabulary reaching on scenes the project
 has not seen: objects of many categories (round, box, upright cylinder, flat disc, elongated),
 in every colour family including the achromatic ones, standing on the table or on supports of
-random height, with distractors of the same colour or the same category, optional occluders,
-and random backgrounds. A scene is a pure function of its seed; the seed's range is its split:
+random height, with distractors of the same colour or the same category, optional occluders
+(a pillar; a leafy plant with fruits hung among its leaves, as farms and gardens have), and
+random backgrounds. A scene is a pure function of its seed; the seed's range is its split:
 
 - train: 0-9,999 (what a classifier may fit),
 - dev: 10,000-19,999 (what a threshold may be tuned on),
@@ -265,21 +266,62 @@ def _pick_kinds(rng: np.random.Generator, n: int) -> list[tuple[str, str]]:
 
 
 MIN_OBJECTS = 3  # a scene has the goal and at least two other objects
+PLANT_SHARE = 0.4  # of scenes with a leafy plant in the object region
+PLANT_FOOTPRINT = 0.14  # m, the radius about its base kept clear of other objects
+FRUIT_KINDS = ("apple", "orange", "lemon", "plum", "peach", "tomato")  # what a plant may bear
+
+
+def _plant(
+    rng: np.random.Generator, supports: list[tuple[dict[str, Any], tuple[float, ...]]]
+) -> tuple[dict[str, Any], tuple[float, float]] | None:
+    """A leafy plant (scene `plant` entry) standing on the table in the object region clear of
+    the supports, bearing one or two fruits, and its base (x, y) m; None when there is no room."""
+    for _ in range(20):
+        x = _mm(rng.uniform(REGION_X[0] + 0.05, REGION_X[1]))
+        y = _mm(rng.uniform(REGION_Y[0] + 0.06, REGION_Y[1] - 0.06))
+        if all(
+            np.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1)) > 0.7 * PLANT_FOOTPRINT
+            for _, (x0, x1, y0, y1, _t) in supports
+        ):
+            break
+    else:
+        return None
+    fruits = []
+    for k in range(int(rng.integers(1, 3))):
+        category = FRUIT_KINDS[int(rng.integers(len(FRUIT_KINDS)))]
+        kind = KINDS[category]
+        colour = kind.colours[int(rng.integers(len(kind.colours)))]
+        fruits.append(
+            {"name": f"{colour} {category} on the plant{'' if k == 0 else f' {k + 1}'}",
+             "category": category, "colour": colour, "color": list(rgb(colour, rng)),
+             "radius": _mm(rng.uniform(*kind.size))}
+        )  # fmt: skip
+    spec = {
+        "name": "plant",
+        "base": [x, y, 0.0],
+        "height": _mm(rng.uniform(0.25, 0.36)),
+        "n_branches": int(rng.integers(5, 9)),
+        "leaves_per_branch": int(rng.integers(3, 6)),
+        "fruits": fruits,
+        "seed": int(rng.integers(1 << 30)),
+    }
+    return spec, (x, y)
 
 
 def generate(seed: int) -> Scene:
     """The procedural scene of `seed` (see the module docstring for the splits): the first
     draw from it that places at least `MIN_OBJECTS` objects."""
     split = split_of(seed)
-    for attempt in range(20):
+    for attempt in range(50):
         scene = _draw(seed, split, np.random.default_rng([seed, 0x5CE4E, attempt]))
-        if len(scene.goals) >= MIN_OBJECTS:
+        if scene is not None:
             return scene
-    return scene  # fewer objects: never seen over the first 300 seeds of every split
+    raise RuntimeError(f"no draw of generator seed {seed} placed {MIN_OBJECTS} objects")
 
 
-def _draw(seed: int, split: str, rng: np.random.Generator) -> Scene:
-    """One draw of a scene: supports, then objects placed where there is room."""
+def _draw(seed: int, split: str, rng: np.random.Generator) -> Scene | None:
+    """One draw of a scene: supports, a plant, then objects placed where there is room; None
+    when fewer than `MIN_OBJECTS` fit."""
     wall_texture, wall_colour = BACKGROUNDS[int(rng.integers(len(BACKGROUNDS)))]
     objects: list[dict[str, Any]] = [
         {"type": "box", "name": "table", "position": [0.45, 0.0, -0.02], "size": [1.5, 1.2, 0.04],
@@ -290,6 +332,9 @@ def _draw(seed: int, split: str, rng: np.random.Generator) -> Scene:
     supports = _supports(rng)
     objects += [entry for entry, _ in supports]
     placed: list[_Placed] = []
+    plant = _plant(rng, supports) if rng.random() < PLANT_SHARE else None
+    if plant is not None:
+        placed.append(_Placed(*plant[1], PLANT_FOOTPRINT, {}))
     goals: list[dict[str, Any]] = []
     counts: dict[str, int] = {}
     for category, colour in _pick_kinds(rng, int(rng.integers(3, 7))):
@@ -329,6 +374,8 @@ def _draw(seed: int, split: str, rng: np.random.Generator) -> Scene:
             {"type": "cylinder", "name": "pillar", "position": [0.56, y, 0.1], "radius": 0.025,
              "length": 0.2, "material": _material("metal", "grey", rng)}
         )  # fmt: skip
+    if len(goals) < MIN_OBJECTS:
+        return None
     light = rng.uniform([-0.3, -0.6, 0.8], [0.9, 0.6, 1.2])
     first = goals[0]
     return Scene.model_validate(
@@ -336,11 +383,13 @@ def _draw(seed: int, split: str, rng: np.random.Generator) -> Scene:
             "name": f"gen_{seed}",
             "description": (
                 f"Procedural scene {seed} ({split} split): {len(goals)} objects, the "
-                f"{first['name']} first; {len(supports)} support(s)."
+                f"{first['name']} first; {len(supports)} support(s)"
+                f"{'; a plant' if plant is not None else ''}."
             ),
             "home": list(HOME),
             "objects": objects,
             "goals": goals,
+            "plant": None if plant is None else plant[0],
             "randomization": {"reseed_plant": False},
             "lighting": {"direction": [round(float(v), 3) for v in light]},
         }

@@ -14,5 +14,5 @@ def test_one_move_is_probed():
         arm.reset("open", 1000)
         rec = MoveRecord("open", 1000, 0, 0, "view")
         applied = _move(arm, HOME + np.r_[0.3, -0.2, 0.2, 0, 0, 0, 0, 0, 0], rec, None)
-    assert np.allclose(applied[:6], HOME[:6] + [0.3, -0.2, 0.2, 0, 0, 0])
+    assert np.allclose(applied[:6], HOME[:6] + np.array([0.3, -0.2, 0.2, 0, 0, 0]))
     assert rec.rigid_samples == 0 and 0.0 < rec.deviation_m < 0.2  # the body sags off the model

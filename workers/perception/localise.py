@@ -134,7 +134,7 @@ def _centre(
     view_dir /= np.linalg.norm(view_dir) or 1.0
     if shape == "round" and len(core) >= 10:
         return round_centre(core, r, view_dir), r, r
-    if shape in ("cylinder", "box"):
+    if shape in ("cylinder", "box", "disc"):
         up = upright_centre(core, scene_points, r)
         if up is not None:
             centre, r_xy, height = up

@@ -1,7 +1,7 @@
 """The procedural scene generator: a pure function of its seed, split by seed range, objects of
 every colour family and of more than 25 categories resting on the table or a support without
-touching each other, distractors of the goal's colour and of its category, scene files that load
-back and into the simulator."""
+touching each other, distractors of the goal's colour and of its category, leafy plants bearing
+fruits in some scenes, scene files that load back and into the simulator."""
 
 from __future__ import annotations
 
@@ -11,10 +11,12 @@ import numpy as np
 import pytest
 
 from hyreach.scene.schema import Box, Capsule, Cylinder, Sphere
-from sim_backend.scenes import load_scene
+from sim_backend.scenes import instantiate, load_scene
 from sim_backend.scenes.generator import (
     COLOURS,
+    FRUIT_KINDS,
     KINDS,
+    PLANT_FOOTPRINT,
     REGION_X,
     REGION_Y,
     SPLITS,
@@ -93,6 +95,20 @@ def test_the_test_split_covers_the_categories_and_every_colour_family():
         same_colour += any(g.colour == goal.colour and g.category != goal.category for g in rest)
         same_category += any(g.category == goal.category and g.colour != goal.colour for g in rest)
     assert same_colour >= 30 and same_category >= 20
+
+
+def test_some_scenes_grow_a_plant_whose_fruits_are_goals_clear_of_the_other_objects():
+    planted = [(s, generate(s)) for s in TEST_SEEDS if generate(s).plant is not None]
+    assert 0.15 * len(TEST_SEEDS) <= len(planted) <= 0.45 * len(TEST_SEEDS)
+    for seed, scene in planted:
+        assert scene.plant is not None
+        base = np.asarray(scene.plant.base[:2])
+        assert 1 <= len(scene.plant.fruits) <= 2
+        assert all(f.category in FRUIT_KINDS and f.colour in COLOURS for f in scene.plant.fruits)
+        for g in scene.goals:  # nothing stands in the plant
+            assert np.linalg.norm(np.asarray(g.shape.position[:2]) - base) >= PLANT_FOOTPRINT
+        names = {g.name for g in instantiate(scene, seed).goals}
+        assert {f.name for f in scene.plant.fruits} <= names
 
 
 def test_a_scene_file_loads_back_and_into_the_simulator(tmp_path):

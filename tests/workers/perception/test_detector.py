@@ -44,3 +44,17 @@ def test_detections_are_well_formed(detector):
         ys, xs = np.nonzero(d.mask)
         assert xs.min() >= x0 and xs.max() < x1 and ys.min() >= y0 and ys.max() < y1
     assert [d.score for d in dets] == sorted((d.score for d in dets), reverse=True)
+
+
+def test_the_generated_split_classifier_beats_the_default_on_test_split_scenes():
+    """Scenes of the generator's test split, never fitted to: the classifier trained on its train
+    split finds more of their objects, more precisely, than the one fitted to the built-ins."""
+    from dataclasses import replace
+
+    from bench.detection_generated import run
+    from workers.perception.detection.classifier import GENERATED_WEIGHTS
+
+    generated = run("test", 5, 1, replace(ColourShapeDetector(), weights=str(GENERATED_WEIGHTS)))
+    default = run("test", 5, 1)
+    g, d = generated["all"], default["all"]
+    assert g.recall > d.recall + 0.1 and g.precision > max(d.precision, 0.7), (g, d)

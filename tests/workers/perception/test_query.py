@@ -22,13 +22,23 @@ from workers.perception.detection.vocabulary import CATEGORIES
         ("orange", ("orange",), "orange"),
         ("the orange ball", ("orange",), "ball"),
         ("Crimson APPLES", ("red",), "apple"),
-        ("a teacup", (), "mug"),
+        ("a teacup", (), "cup"),
         ("the green block", ("green", "lime"), "cube"),
+        ("the yellow tennis balls", ("yellow",), "tennis ball"),
+        ("a white dinner plate", ("white",), "plate"),
+        ("the brown box on the shelf", ("brown",), "box"),
+        ("the black aubergine", ("black",), "eggplant"),
     ],
 )
 def test_phrases_are_read(text, bands, category):
     q = parse_query(text)
     assert q.bands == bands and q.category == category and not q.unknown
+
+
+def test_words_it_does_not_know_beside_a_known_noun_are_modifiers_not_unknown():
+    q = parse_query("a white dinner plate next to the giraffe")
+    assert q.category == "plate" and q.unknown == () and q.modifiers == ("dinner", "giraffe")
+    assert read_known_query("the soup can").category == "can"
 
 
 def test_spatial_words_are_world_directions():

@@ -3,26 +3,25 @@
 The `Detector` protocol: `detect(image, query) -> detections` (box, mask, score, label). The
 default `ColourShapeDetector` reads the query into colour bands and a category
 (`detection.query`), proposes the connected regions of those bands (`detection.regions`), and
-names each with the shipped region classifier (`detection.classifier`). A category the
-classifier knows is scored by its probability; one it does not know by how well the region's
-silhouette fits the category's shape (round, elongated, box, cylinder), discounted by the
-chance that the region is something else the classifier knows. Nothing is fetched at run time;
-a larger learned detector can replace it behind the same protocol.
+names each with the shipped region classifier (`detection.classifier`, trained on procedural
+scenes only). A category the classifier knows is scored by its probability; one it does not
+know by the chance that the region is a known thing of the category's shape (round, elongated,
+box, cylinder, disc). Nothing is fetched at run time; a larger learned detector can replace it
+behind the same protocol.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from workers.perception.detection.classifier import CLASSES, classify
+from workers.perception.detection.classifier import WEIGHTS, classify, load_classifier
 from workers.perception.detection.query import GoalQuery, parse_query
 from workers.perception.detection.regions import propose
-from workers.perception.detection.vocabulary import CATEGORIES, CHROMATIC, Shape
+from workers.perception.detection.vocabulary import CATEGORIES, FRUIT, Shape
 
 
 @dataclass(frozen=True)
@@ -51,75 +50,38 @@ class Detector(Protocol):
     def detect(self, image: np.ndarray, query: str | GoalQuery) -> list[Detection2D]: ...
 
 
-def _sig(x: float) -> float:
-    return 1.0 / (1.0 + math.exp(-max(-30.0, min(30.0, x))))
-
-
-def shape_likelihood(shape: Shape, f: dict[str, float]) -> float:
-    """How well the features fit a shape class, in [0, 1]."""
-    circ, elong, sol = f["circularity"], f["elongation"], f["solidity"]
-    if shape == "round":
-        return _sig((circ - 0.8) / 0.03) * _sig((1.45 - elong) / 0.1) * _sig((sol - 0.82) / 0.04)
-    if shape == "elongated":
-        return _sig((elong - 2.2) / 0.25) * _sig((sol - 0.8) / 0.04)
-    if shape == "box":
-        return (
-            _sig((sol - 0.88) / 0.03)
-            * _sig((2.0 - elong) / 0.2)
-            * _sig((0.9 - circ) / 0.03)
-            * _sig((f["rect_fill"] - 0.72) / 0.04)
-        )
-    if shape == "cylinder":
-        return _sig((sol - 0.88) / 0.03) * _sig((2.8 - elong) / 0.25) * _sig((circ - 0.7) / 0.04)
-    return _sig((sol - 0.7) / 0.05)
-
-
-TRAINED_SHAPES: dict[str, Shape] = {
-    "apple": "round",
-    "orange": "round",
-    "pear": "round",
-    "banana": "elongated",
-    "mug": "cylinder",
-    "cube": "box",
-}
-FRUIT = ("apple", "orange", "pear", "banana")
-
-
 def category_score(
-    category: str | None, shape: Shape, band: str, p: dict[str, float], f: dict[str, float]
+    category: str | None, shape: Shape, band: str, p: dict[str, float], bands: tuple[str, ...]
 ) -> float:
     """How much a region of colour `band` with class probabilities `p` and silhouette features
-    `f` looks like the asked category: the classifier's word for a category it knows; for one it
-    does not, the chance that it is a known thing of the same shape that comes in this colour
-    (an orange is a ball; a green leaf is no banana), or the silhouette's fit to the category's
-    shape discounted by the chance that the region is something else it knows or background,
-    whichever is larger. Brown, white, grey and black regions score 0: by colour they cannot
-    be told from the tables, walls and metal around them, and the classifier never saw them."""
-    if band not in CHROMATIC:
+    `f` looks like the asked category: the classifier's word for a category it was trained on;
+    the summed chance of its members for a group ("fruit") or of anything but background for
+    "object"; for a category it was not trained on (a pear, a grape), the chance that the region
+    is a trained thing of the same shape (a pear looks more like an apple than like a can).
+    A region of a band the classifier was not trained on (`bands`) scores 0: it has no word
+    for what such regions show."""
+    if band not in bands:
         return 0.0
-    if category in TRAINED_SHAPES:
+    if category in p and category != "other":
         return p[category]
     if category == "fruit":
-        return sum(p[c] for c in FRUIT)
+        return sum(p[c] for c in FRUIT if c in p)
     if category in (None, "object"):
         return 1.0 - p["other"]
-    alike = sum(
-        v for c, v in p.items() if TRAINED_SHAPES.get(c) == shape and band in CATEGORIES[c].colours
-    )
-    elsewhere = sum(v for c, v in p.items() if c in TRAINED_SHAPES and TRAINED_SHAPES[c] != shape)
-    return max(alike, shape_likelihood(shape, f) * max(0.0, 1.0 - p["other"] - elsewhere))
+    return sum(v for c, v in p.items() if c in CATEGORIES and CATEGORIES[c].shape == shape)
 
 
 @dataclass
 class ColourShapeDetector:
     """Colour-band regions named by the region classifier (see the module docstring); regions
     smaller than `min_area` px or larger than `max_fraction` of the image are not objects;
-    `threshold` is the lowest reported score."""
+    `threshold` is the lowest reported score; `weights` the classifier's file."""
 
     min_area: int = 40
     max_fraction: float = 0.3
     threshold: float = 0.5
     name: str = "colour-shape"
+    weights: str = str(WEIGHTS)
 
     def detect(self, image: np.ndarray, query: str | GoalQuery) -> list[Detection2D]:
         q = parse_query(query) if isinstance(query, str) else query
@@ -128,12 +90,13 @@ class ColourShapeDetector:
         regions = propose(image, q.search_bands, self.min_area, self.max_fraction)
         if not regions:
             return []
-        probs = classify(np.stack([r.crop for r in regions]))
+        net = load_classifier(self.weights)
+        probs = classify(np.stack([r.crop for r in regions]), net)
         shape = q.spec.shape
         out: list[Detection2D] = []
         for r, pr in zip(regions, probs, strict=True):
-            p = dict(zip(CLASSES, (float(v) for v in pr), strict=True))
-            score = category_score(q.category, shape, r.band, p, r.features)
+            p = dict(zip(net.classes, (float(v) for v in pr), strict=True))
+            score = category_score(q.category, shape, r.band, p, net.bands)
             if score >= self.threshold:
                 out.append(Detection2D(r.box, r.mask, score, q.label, r.band, r.features))
         out.sort(key=lambda d: -d.score)

@@ -37,13 +37,16 @@ class UnknownWordsError(QueryError):
 class GoalQuery:
     """What the text asks for: `bands` (colour band names, empty = any of the category's usual
     colours), `category` (None = any object of those colours), `spatial` ((axis, sign) world
-    preferences), and `unknown` (content words not understood: such a query matches nothing)."""
+    preferences), `unknown` (content words not understood when no known noun names the object:
+    such a query matches nothing), and `modifiers` (words not understood beside a known noun,
+    "dinner" in "the dinner plate": the noun decides, they are reported, not used)."""
 
     text: str
     bands: tuple[str, ...]
     category: str | None
     spatial: tuple[tuple[int, int], ...]
     unknown: tuple[str, ...]
+    modifiers: tuple[str, ...] = ()
 
     @property
     def spec(self) -> Category:
@@ -69,6 +72,17 @@ def _singular(word: str) -> str:
     return word
 
 
+def _compounds(words: list[str]) -> list[str]:
+    """Words with two-word nouns ("tennis ball") joined into one."""
+    out: list[str] = []
+    for w in words:
+        if out and f"{out[-1]} {w}" in CATEGORY_WORDS:
+            out[-1] = f"{out[-1]} {w}"
+        else:
+            out.append(w)
+    return out
+
+
 def parse_query(text: object) -> GoalQuery:
     """Read a goal phrase ("the red apple behind the leaves", "yellow fruit, top left").
     Raises QueryError for input that is not a short piece of text naming something."""
@@ -78,7 +92,7 @@ def parse_query(text: object) -> GoalQuery:
         raise QueryError(f"the goal text is {len(text)} characters; at most {MAX_QUERY_CHARS}")
     if any(ord(c) < 32 and c not in "\t\n" for c in text):
         raise QueryError("the goal text contains control characters")
-    words = [_singular(w) for w in re.findall(r"[a-z]+(?:'[a-z]+)?", text.lower())]
+    words = _compounds([_singular(w) for w in re.findall(r"[a-z]+(?:'[a-z]+)?", text.lower())])
     if not words:
         raise QueryError("the goal text is empty: name the object to reach, e.g. 'the red apple'")
     bands: list[str] = []
@@ -103,12 +117,14 @@ def parse_query(text: object) -> GoalQuery:
             unknown.append(w)
     if category is None and not bands and not unknown:
         raise QueryError(f"the goal text {text!r} names no object or colour")
+    named = category is not None and category != "object"
     return GoalQuery(
         text=text,
         bands=tuple(dict.fromkeys(bands)),
         category=category,
         spatial=tuple(spatial),
-        unknown=tuple(unknown),
+        unknown=() if named else tuple(unknown),
+        modifiers=tuple(unknown) if named else (),
     )
 
 

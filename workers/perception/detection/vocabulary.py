@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-Shape = Literal["round", "elongated", "box", "cylinder", "any"]
+Shape = Literal["round", "elongated", "box", "cylinder", "disc", "any"]
 
 
 @dataclass(frozen=True)
@@ -95,46 +95,93 @@ class Category:
     size: tuple[float, float] = (0.015, 0.12)
 
 
+ANY_COLOUR: tuple[str, ...] = tuple(BANDS)
+
+# What common things look like, from general knowledge (shape, usual colours, size): the
+# lexicon the query reader knows. A noun outside it gets its prior from the shape words it
+# comes with or is refused by name (`detection.query`).
 CATEGORIES: dict[str, Category] = {
+    # round
     "apple": Category("round", ("red", "lime", "green", "yellow"), (0.02, 0.06)),
     "orange": Category("round", ("orange",), (0.02, 0.06)),
     "pear": Category("round", ("lime", "green", "yellow"), (0.02, 0.07)),
     "tomato": Category("round", ("red", "orange"), (0.015, 0.06)),
-    "lemon": Category("round", ("yellow",), (0.02, 0.06)),
-    "plum": Category("round", ("purple", "red"), (0.015, 0.05)),
+    "lemon": Category("round", ("yellow",), (0.02, 0.05)),
+    "plum": Category("round", ("purple", "red"), (0.015, 0.04)),
+    "peach": Category("round", ("orange", "pink", "yellow"), (0.02, 0.05)),
+    "onion": Category("round", ("brown", "white", "purple"), (0.02, 0.06)),
+    "potato": Category("round", ("brown", "yellow"), (0.02, 0.07)),
     "grape": Category("round", ("purple", "lime", "green"), (0.005, 0.025)),
-    "ball": Category("round", CHROMATIC, (0.015, 0.12)),
+    "ball": Category("round", ANY_COLOUR, (0.015, 0.12)),
+    "tennis ball": Category("round", ("lime", "yellow"), (0.025, 0.045)),
+    # elongated
     "banana": Category("elongated", ("yellow", "lime"), (0.05, 0.15)),
     "cucumber": Category("elongated", ("green",), (0.05, 0.15)),
     "carrot": Category("elongated", ("orange",), (0.04, 0.13)),
-    "mug": Category("cylinder", CHROMATIC, (0.03, 0.09)),
-    "can": Category("cylinder", CHROMATIC, (0.03, 0.09)),
-    "bottle": Category("cylinder", CHROMATIC, (0.05, 0.2)),
-    "cube": Category("box", CHROMATIC, (0.01, 0.08)),
+    "eggplant": Category("elongated", ("purple", "black"), (0.04, 0.13)),
+    "zucchini": Category("elongated", ("green", "yellow"), (0.05, 0.15)),
+    "marker": Category("elongated", ("black", "red", "blue", "green"), (0.03, 0.1)),
+    # upright cylinders
+    "mug": Category("cylinder", ANY_COLOUR, (0.03, 0.09)),
+    "cup": Category("cylinder", ANY_COLOUR, (0.03, 0.08)),
+    "can": Category("cylinder", ANY_COLOUR, (0.03, 0.09)),
+    "bottle": Category("cylinder", ANY_COLOUR, (0.05, 0.2)),
+    "jar": Category("cylinder", ANY_COLOUR, (0.03, 0.1)),
+    "candle": Category("cylinder", ANY_COLOUR, (0.02, 0.1)),
+    # boxes
+    "cube": Category("box", ANY_COLOUR, (0.01, 0.08)),
+    "dice": Category("box", ("white", "red", "black"), (0.006, 0.025)),
+    "book": Category("box", ANY_COLOUR, (0.06, 0.16)),
+    "brick": Category("box", ("red", "brown", "orange"), (0.04, 0.1)),
+    "box": Category("box", ANY_COLOUR, (0.03, 0.15)),
+    "sponge": Category("box", ("yellow", "green", "blue", "pink"), (0.03, 0.08)),
+    # flat discs
+    "puck": Category("disc", ("black",), (0.025, 0.05)),
+    "coaster": Category("disc", ANY_COLOUR, (0.03, 0.07)),
+    "plate": Category("disc", ANY_COLOUR, (0.06, 0.15)),
+    # groups
     "fruit": Category("any", ("red", "orange", "yellow", "lime", "green", "purple"), (0.015, 0.15)),
-    "object": Category("any", CHROMATIC, (0.01, 0.15)),
+    "object": Category("any", ANY_COLOUR, (0.01, 0.15)),
 }
 
-# nouns -> categories (plurals are folded before lookup)
+# what "fruit" means (the produce a farm or garden robot picks)
+FRUIT: tuple[str, ...] = (
+    "apple", "orange", "pear", "tomato", "lemon", "plum", "peach", "grape", "banana",
+)  # fmt: skip
+
+# nouns -> categories (plurals are folded before lookup; two-word nouns are read as one)
 CATEGORY_WORDS: dict[str, str] = {
     **{name: name for name in CATEGORIES},
     "tomatoe": "tomato",
-    "cup": "mug",
-    "teacup": "mug",
-    "beaker": "mug",
-    "tumbler": "mug",
-    "glass": "mug",
-    "jar": "can",
+    "mandarin": "orange",
+    "clementine": "orange",
+    "nectarine": "peach",
+    "apricot": "peach",
+    "spud": "potato",
+    "shallot": "onion",
+    "teacup": "cup",
+    "beaker": "cup",
+    "tumbler": "cup",
+    "glass": "cup",
     "tin": "can",
+    "soda": "can",
     "block": "cube",
-    "box": "cube",
-    "brick": "cube",
-    "dice": "cube",
-    "die": "cube",
     "cuboid": "cube",
+    "die": "dice",
+    "carton": "box",
+    "crate": "box",
+    "notebook": "book",
     "sphere": "ball",
     "globe": "ball",
     "orb": "ball",
+    "aubergine": "eggplant",
+    "courgette": "zucchini",
+    "pen": "marker",
+    "crayon": "marker",
+    "disc": "coaster",
+    "disk": "coaster",
+    "dish": "plate",
+    "saucer": "plate",
     "produce": "fruit",
     "berry": "grape",
     "thing": "object",
@@ -149,7 +196,7 @@ FILLER: frozenset[str] = frozenset(
     above over beside between among amongst inside into onto and or please reach go grab touch
     get find pick point me my your its it is are be one ripe fresh small big large little tiny
     shiny round whole single hanging sitting lying placed plant tree leaves leaf branch
-    branches wall board hole holes shelf table pot crate pillar box's there here side top
+    branches wall board hole holes shelf table pot pillar there here side top
     bottom left right middle centre center front back corner far close nearest furthest upper
     lower coloured colored
     """.split()  # noqa: SIM905 (a word list reads better as text)
