@@ -140,6 +140,9 @@ async def detect(ctx: JobContext, scene: Scene) -> DetectionReply:
         surface_points=0 if rep.target is None else len(rep.target.surface),
         candidates=len(rep.candidates),
         touch=len(rep.touch),
+        runner_up=None if rep.runner_up is None else rep.runner_up.model_dump(exclude={"surface"}),
+        margin=rep.margin,
+        ambiguous=rep.ambiguous,
         detections=[d.model_dump() for d in rep.detections[:16]],
         timings=rep.timings,
     )

@@ -14,8 +14,14 @@ from hyreach.state import CameraView
 from workers.perception.cloud import PointCloud
 from workers.perception.detection.detector import ColourShapeDetector, Detection2D, Detector
 from workers.perception.detection.query import parse_query
-from workers.perception.localise import locate, ray_hint
-from workers.perception.messages import MAX_SURFACE_POINTS, Detection, DetectionReply, Target
+from workers.perception.localise import Located, locate, ray_hint
+from workers.perception.messages import (
+    AMBIGUOUS_SHARE,
+    MAX_SURFACE_POINTS,
+    Detection,
+    DetectionReply,
+    Target,
+)
 
 NEAR_STANDOFF = 0.01  # m off the surface: well inside SR@2cm with the object in view
 TOUCH_STANDOFF = -0.004  # m: slightly into the estimated surface, so the soft tip touches
@@ -45,8 +51,8 @@ def find_goal(
     candidates: int = 4,
     towards: Array | None = None,
 ) -> tuple[DetectionReply, list[list[Detection2D]]]:
-    """The detection reply (found or not, target, candidates) and the raw per-view detections
-    (with masks, for pictures)."""
+    """The detection reply (found or not, target, candidates, the runner-up and the margin to
+    it) and the raw per-view detections (with masks, for pictures)."""
     t0 = time.perf_counter()
     q = parse_query(query)
     det = detector or ColourShapeDetector()
@@ -100,16 +106,8 @@ def find_goal(
         surface=shaped,
     )
     timings["candidates_s"] = time.perf_counter() - t2
-    target = Target(
-        label=q.label,
-        position=tuple(float(x) for x in best.position),
-        radius=float(best.radius),
-        confidence=float(best.confidence),
-        n_views=len({v for v, _ in best.support}),
-        n_points=len(best.points),
-        confirmed=best.confirmed,
-        surface=tuple((float(x), float(y), float(z)) for x, y, z in surface),
-    )
+    target = _target(q.label, best, surface)
+    second = found[1] if len(found) > 1 else None
     reply = DetectionReply(
         found=True,
         query=query,
@@ -119,6 +117,23 @@ def find_goal(
         touch=touch,
         detections=flat,
         hint=None if best.confirmed else target.position,
+        runner_up=None if second is None else _target(q.label, second, np.zeros((0, 3))),
+        margin=None if second is None else round(best.confidence - second.confidence, 4),
+        ambiguous=second is not None and second.confidence >= AMBIGUOUS_SHARE * best.confidence,
         timings=timings,
     )
     return reply, per_view
+
+
+def _target(label: str, t: Located, surface: Array) -> Target:
+    """The message form of a located object, with a sample of its `surface` (M, 3) m."""
+    return Target(
+        label=label,
+        position=(float(t.position[0]), float(t.position[1]), float(t.position[2])),
+        radius=float(t.radius),
+        confidence=float(t.confidence),
+        n_views=len({v for v, _ in t.support}),
+        n_points=len(t.points),
+        confirmed=t.confirmed,
+        surface=tuple((float(x), float(y), float(z)) for x, y, z in surface),
+    )

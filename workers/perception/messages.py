@@ -349,7 +349,21 @@ class DetectionReply(BaseModel):
         description="where further views should look (m, for target_hint): the goal was seen but"
         " not located, or located but not confirmed; None when more views would not help",
     )
+    runner_up: Target | None = Field(
+        None, description="the next most confident object that fits the query (no surface)"
+    )
+    margin: float | None = Field(
+        None, description="the target's confidence less the runner-up's (None: no runner-up)"
+    )
+    ambiguous: bool = Field(
+        False,
+        description="the runner-up is nearly as confident as the target (at least "
+        "AMBIGUOUS_SHARE of it): the text may mean either; reported, not acted on",
+    )
     timings: dict[str, float] = Field(default_factory=dict)
+
+
+AMBIGUOUS_SHARE = 0.8  # runner-up confidence / target confidence at which a query is ambiguous
 
 
 def encode_detect_request(

@@ -3,6 +3,7 @@
 import numpy as np
 
 from workers.perception.goal import NEAR_STANDOFF, TOUCH_STANDOFF, find_goal
+from workers.perception.messages import AMBIGUOUS_SHARE
 
 
 def test_the_named_object_is_found_and_located(open_run):
@@ -37,3 +38,19 @@ def test_an_absent_object_yields_no_target(open_run):
     for query in ("the purple grape", "the giraffe", "a blue apple", "the red mug"):
         reply, _ = find_goal(query, run.views, run.cloud, run.grid)
         assert not reply.found and reply.target is None and not reply.candidates, query
+
+
+def test_the_runner_up_and_the_margin_are_reported(open_run):
+    run, truth = open_run
+    reply, _ = find_goal("the fruit", run.views, run.cloud, run.grid)  # an apple and a banana
+    assert reply.found and reply.target is not None and reply.runner_up is not None
+    best, second = reply.target, reply.runner_up
+    assert reply.margin is not None and reply.margin >= 0
+    assert np.isclose(reply.margin, best.confidence - second.confidence, atol=1e-3)
+    assert reply.ambiguous == (second.confidence >= AMBIGUOUS_SHARE * best.confidence)
+    nearest = [
+        min(truth, key=lambda n: np.linalg.norm(np.asarray(t.position) - truth[n]))
+        for t in (best, second)
+    ]
+    assert set(nearest) == {"red apple", "yellow banana"}, nearest
+    assert second.surface == ()

@@ -35,18 +35,21 @@ GENERATED_WEIGHTS = WEIGHTS.with_name("regions_generated.pt")
 
 class RegionNet(nn.Module):
     """(B, 4, 32, 32) crops (RGB + mask) -> (B, len(classes)) logits; `bands` are the colour
-    bands of the regions it was trained on (it has no word for the others)."""
+    bands of the regions it was trained on (it has no word for the others), `cut_large` whether
+    its regions included pieces of too-large ones (`regions.propose`)."""
 
     def __init__(
         self,
         width: int = 24,
         classes: tuple[str, ...] = CLASSES,
         bands: tuple[str, ...] = tuple(BANDS),
+        cut_large: bool = True,
     ) -> None:
         super().__init__()
         self.width = width
         self.classes = classes
         self.bands = bands
+        self.cut_large = cut_large
 
         def block(i: int, o: int) -> nn.Sequential:
             return nn.Sequential(

@@ -87,10 +87,12 @@ class ColourShapeDetector:
         q = parse_query(query) if isinstance(query, str) else query
         if q.unknown:
             return []  # it names something this detector does not know: report nothing
-        regions = propose(image, q.search_bands, self.min_area, self.max_fraction)
+        net = load_classifier(self.weights)
+        regions = propose(
+            image, q.search_bands, self.min_area, self.max_fraction, cut_large=net.cut_large
+        )
         if not regions:
             return []
-        net = load_classifier(self.weights)
         probs = classify(np.stack([r.crop for r in regions]), net)
         shape = q.spec.shape
         out: list[Detection2D] = []

@@ -99,31 +99,73 @@ def crop_region(
     return np.ascontiguousarray(out.transpose(2, 0, 1))
 
 
+EDGE_LOW, EDGE_HIGH = 40, 100  # Canny thresholds (grey levels) that cut a too-large region
+
+
+def _edges(image: np.ndarray) -> NDArray[np.bool_]:
+    """Intensity edges (H, W), thickened by a pixel: where a too-large region is cut."""
+    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
+    e = cv2.Canny(grey, EDGE_LOW, EDGE_HIGH)
+    return cv2.dilate(e, np.ones((3, 3), np.uint8)) > 0
+
+
+def _parts(
+    component: NDArray[np.bool_], edges: NDArray[np.bool_], min_area: int, max_area: float
+) -> list[NDArray[np.bool_]]:
+    """A region too large to be one object (an object of the table's or the wall's colour
+    joined to it) cut along the image's edges: the pieces of object size, each grown back by a
+    pixel into the region."""
+    cut = (component & ~edges).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(cut, connectivity=4)
+    kernel = np.ones((3, 3), np.uint8)
+    out = []
+    for k in range(1, n):
+        if min_area <= stats[k, cv2.CC_STAT_AREA] <= max_area:
+            grown = cv2.dilate((labels == k).astype(np.uint8), kernel) > 0
+            out.append(grown & component)
+    return out
+
+
 def propose(
     image: np.ndarray,
     bands: tuple[str, ...],
     min_area: int = 40,
     max_fraction: float = 0.3,
     hsv: NDArray[np.float32] | None = None,
+    cut_large: bool = False,
 ) -> list[Region]:
     """Connected regions of each band (opened and closed with a 3 x 3 kernel), between
-    `min_area` px and `max_fraction` of the image."""
+    `min_area` px and `max_fraction` of the image; with `cut_large`, a larger one is cut along
+    the image's edges into pieces of that size (`_parts`), else dropped."""
     hsv = to_hsv(image) if hsv is None else hsv
     H, W = image.shape[:2]
     kernel = np.ones((3, 3), np.uint8)
+    edges: NDArray[np.bool_] | None = None
     out: list[Region] = []
     for band_name in bands:
         raw = band_mask(hsv, BANDS[band_name]).astype(np.uint8)
         m = cv2.morphologyEx(cv2.morphologyEx(raw, cv2.MORPH_OPEN, kernel), cv2.MORPH_CLOSE, kernel)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
         for k in range(1, n):
-            x, y, w, h, area = (int(v) for v in stats[k])
-            if area < min_area or area > max_fraction * H * W:
+            area = int(stats[k, cv2.CC_STAT_AREA])
+            if area < min_area:
                 continue
-            crop = (labels[y : y + h, x : x + w] == k).astype(np.uint8)
-            feats = silhouette_features(np.pad(crop, 1))
-            mask = np.zeros((H, W), dtype=bool)
-            mask[y : y + h, x : x + w] = crop > 0
-            box = (x, y, x + w, y + h)
-            out.append(Region(band_name, box, mask, feats, crop_region(image, mask, box)))
+            if area <= max_fraction * H * W:
+                masks = [labels == k]
+            elif not cut_large:
+                continue
+            else:
+                edges = _edges(image) if edges is None else edges
+                masks = _parts(labels == k, edges, min_area, max_fraction * H * W)
+            for mask in masks:
+                out.append(_region(image, band_name, mask))
     return out
+
+
+def _region(image: np.ndarray, band: str, mask: NDArray[np.bool_]) -> Region:
+    ys, xs = np.nonzero(mask)
+    x0, y0, x1, y1 = int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1
+    crop = mask[y0:y1, x0:x1].astype(np.uint8)
+    feats = silhouette_features(np.pad(crop, 1))
+    box = (x0, y0, x1, y1)
+    return Region(band, box, mask, feats, crop_region(image, mask, box))

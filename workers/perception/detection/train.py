@@ -38,7 +38,7 @@ def scene_regions(seed: int, per_object: int = 3) -> tuple[np.ndarray, np.ndarra
     crops, labels = [], []
     rng = np.random.default_rng([seed, 11])
     for lv in scene_views(generate(seed), seed, per_object=per_object, min_pixels=60):
-        for r in propose(lv.view.rgb, tuple(BANDS)):
+        for r in propose(lv.view.rgb, tuple(BANDS), cut_large=True):
             label = OTHER
             for name, m in lv.objects.items():
                 if (r.mask & m).sum() >= 0.5 * r.area:
@@ -111,7 +111,12 @@ def save(net: RegionNet, path: Path, report: dict[str, float]) -> None:
     state = {k: v.detach().clone() for k, v in net.state_dict().items()}
     state["_width"] = torch.tensor(net.width)
     torch.save(state, path)
-    meta = {"classes": list(net.classes), "bands": list(net.bands), **report}
+    meta = {
+        "classes": list(net.classes),
+        "bands": list(net.bands),
+        "cut_large": net.cut_large,
+        **report,
+    }
     path.with_suffix(".json").write_text(json.dumps(meta, indent=2))
 
 
