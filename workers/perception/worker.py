@@ -8,12 +8,17 @@ see `workers.perception.messages` and docs/ZENOH.md.
 
 from __future__ import annotations
 
+import os
 import time
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import zenoh
 
 from hyreach.arm_description import DEFAULT_ARM, ArmDescription
+from hyreach.errors import ConfigError
+from workers.perception.detection.classifier import WEIGHTS
 from workers.perception.detection.detector import ColourShapeDetector, Detector
 from workers.perception.detection.query import parse_query
 from workers.perception.exploration import initial_viewpoints, next_best_views
@@ -96,9 +101,25 @@ class PerceptionService:
         return encode_sighting(reply)
 
 
+DETECTOR_WEIGHTS_ENV = "HYREACH_DETECTOR_WEIGHTS"  # a region classifier file other than the default
+
+
+def detector_weights() -> str:
+    """The region classifier the worker's detectors use: `HYREACH_DETECTOR_WEIGHTS` when set
+    (its file must exist, with its report beside it), else the shipped default."""
+    path = os.environ.get(DETECTOR_WEIGHTS_ENV, "")
+    if not path:
+        return str(WEIGHTS)
+    if not Path(path).is_file():
+        raise ConfigError(f"{DETECTOR_WEIGHTS_ENV}={path}: no such file")
+    return path
+
+
 def serve(session: zenoh.Session, worker_id: str, arm: ArmDescription = DEFAULT_ARM) -> WorkerNode:
     """Start serving on `session`; returns the node (call `.close()` to stop)."""
-    s = PerceptionService(arm)
+    weights = detector_weights()
+    s = PerceptionService(arm, ColourShapeDetector(weights=weights))
+    s.close_up = replace(s.close_up, weights=weights)
     handlers = {
         "viewpoints": s.viewpoints,
         "reconstruct": s.reconstruct,

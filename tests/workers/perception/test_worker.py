@@ -120,3 +120,17 @@ def test_perception_over_zenoh(hub, open_run):
     finally:
         ws.close()
         cs.close()
+
+
+def test_the_detector_weights_come_from_the_environment(monkeypatch, tmp_path):
+    from hyreach.errors import ConfigError
+    from workers.perception.detection.classifier import GENERATED_WEIGHTS, WEIGHTS
+    from workers.perception.worker import DETECTOR_WEIGHTS_ENV, detector_weights
+
+    monkeypatch.delenv(DETECTOR_WEIGHTS_ENV, raising=False)
+    assert detector_weights() == str(WEIGHTS)
+    monkeypatch.setenv(DETECTOR_WEIGHTS_ENV, str(GENERATED_WEIGHTS))
+    assert detector_weights() == str(GENERATED_WEIGHTS)
+    monkeypatch.setenv(DETECTOR_WEIGHTS_ENV, str(tmp_path / "none.pt"))
+    with pytest.raises(ConfigError, match=f"{DETECTOR_WEIGHTS_ENV}=.*none.pt: no such file"):
+        detector_weights()
