@@ -7,8 +7,9 @@ split (10,000-19,999); the built-in scenes and the test split are never used.
 
 Views come from `renders.scene_views` (cameras around every object of a scene); every region
 the detector would propose in any colour band is labelled with the category of the object
-covering at least half of it, else "other" (a share of which is kept: they outnumber objects
-ten to one). Reproducible from its seeds; writes the weights with their training report.
+covering at least half of it, else "other" (`OTHER_PER_VIEW` of those are kept per view: they
+outnumber objects ten to one). Reproducible from its seeds; writes the weights with their
+training report.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from workers.perception.detection.renders import scene_views
 from workers.perception.detection.vocabulary import BANDS
 
 OTHER = CLASSES.index("other")
-OTHER_KEPT = 0.35  # share of "other" regions kept
+OTHER_PER_VIEW = 4  # "other" regions kept per view, at random (pieces of the table and wall abound)
 
 
 def scene_regions(seed: int, per_object: int = 3) -> tuple[np.ndarray, np.ndarray]:
@@ -38,15 +39,20 @@ def scene_regions(seed: int, per_object: int = 3) -> tuple[np.ndarray, np.ndarra
     crops, labels = [], []
     rng = np.random.default_rng([seed, 11])
     for lv in scene_views(generate(seed), seed, per_object=per_object, min_pixels=60):
+        others = []
         for r in propose(lv.view.rgb, tuple(BANDS), cut_large=True):
             label = OTHER
             for name, m in lv.objects.items():
                 if (r.mask & m).sum() >= 0.5 * r.area:
                     label = CLASSES.index(lv.categories[name])
-            if label == OTHER and rng.random() > OTHER_KEPT:
+            if label == OTHER:
+                others.append(r.crop)
                 continue
             crops.append(r.crop)
             labels.append(label)
+        for k in rng.permutation(len(others))[:OTHER_PER_VIEW]:
+            crops.append(others[int(k)])
+            labels.append(OTHER)
     if not crops:
         return np.zeros((0, 4, 32, 32), np.float32), np.zeros(0, np.int64)
     return np.stack(crops), np.array(labels, dtype=np.int64)
