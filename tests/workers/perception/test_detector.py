@@ -58,3 +58,12 @@ def test_the_generated_split_classifier_beats_the_default_on_test_split_scenes()
     default = run("test", 5, 1)
     g, d = generated["all"], default["all"]
     assert g.recall > d.recall + 0.1 and g.precision > max(d.precision, 0.7), (g, d)
+
+
+def test_only_a_classifier_trained_on_cut_regions_gets_them():
+    """Cutting too-large regions adds pieces (of leaves, of the table) that a classifier not
+    trained on them misnames: the shipped ones were not, so neither cuts."""
+    from workers.perception.detection.classifier import GENERATED_WEIGHTS, WEIGHTS, load_classifier
+
+    assert not load_classifier(str(WEIGHTS)).cut_large
+    assert not load_classifier(str(GENERATED_WEIGHTS)).cut_large

@@ -43,7 +43,7 @@ class RegionNet(nn.Module):
         width: int = 24,
         classes: tuple[str, ...] = CLASSES,
         bands: tuple[str, ...] = tuple(BANDS),
-        cut_large: bool = True,
+        cut_large: bool = False,
     ) -> None:
         super().__init__()
         self.width = width
@@ -80,7 +80,12 @@ def load_classifier(path: str = str(WEIGHTS)) -> RegionNet:
         raise ConfigError(f"region classifier report {report} (its classes and bands) not found")
     meta = json.loads(report.read_text())
     state = torch.load(path, map_location="cpu", weights_only=True)
-    net = RegionNet(int(state.pop("_width").item()), tuple(meta["classes"]), tuple(meta["bands"]))
+    net = RegionNet(
+        int(state.pop("_width").item()),
+        tuple(meta["classes"]),
+        tuple(meta["bands"]),
+        bool(meta.get("cut_large", False)),
+    )
     net.load_state_dict(state)
     net.eval()
     return net

@@ -78,7 +78,7 @@ def train(
     val, tr = order[:n_val], order[n_val:]
     counts = np.bincount(y[tr], minlength=len(CLASSES)).astype(float)
     weights = torch.tensor(counts.sum() / np.maximum(counts, 1) / len(CLASSES), dtype=torch.float32)
-    net = RegionNet(width)
+    net = RegionNet(width, cut_large=True)  # its regions include pieces of too-large ones
     opt = torch.optim.Adam(net.parameters(), lr=2e-3, weight_decay=1e-4)
     loss_fn = nn.CrossEntropyLoss(weight=weights)
     xt, yt = torch.from_numpy(x), torch.from_numpy(y)
