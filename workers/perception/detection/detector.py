@@ -3,10 +3,11 @@
 The `Detector` protocol: `detect(image, query) -> detections` (box, mask, score, label). The
 default `ColourShapeDetector` reads the query into colour bands and a category
 (`detection.query`), proposes the connected regions of those bands (`detection.regions`), and
-names each with the shipped region classifier (`detection.classifier`, trained on procedural
-scenes only). A category the classifier knows is scored by its probability; one it does not
-know by the chance that the region is a known thing of the category's shape (round, elongated,
-box, cylinder, disc). Nothing is fetched at run time; a larger learned detector can replace it
+names each with a shipped region classifier (`detection.classifier`: by default the one fitted
+to the built-in scenes; `weights` picks another, e.g. the generated-split one). A category the
+classifier knows is scored by its probability; one it does not know by the chance that the
+region is a known thing of the category's shape (round, elongated, box, cylinder, disc).
+Nothing is fetched at run time; a larger learned detector can replace it
 behind the same protocol.
 """
 
