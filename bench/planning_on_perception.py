@@ -4,7 +4,8 @@
 with a new seed and a larger budget), and the same on the ground-truth grid (an ablation: the
 true goal centre and radius, the truth grid) for comparison. Per seed it prints whether the goal
 was found, the candidates, the goal configurations IK finds and why the others fail
-(`bench.goal_census`), the plan's outcome and times.
+(`bench.goal_census`), the plan's outcome and times, and whether the plan is clear of the
+scene's true obstacles (`truth_inside`: a plan through a board the perceived grid lacks is not).
 
     python -m bench.planning_on_perception --scenes clutter --seeds 0-9 [--refresh] [--census]
 
@@ -28,9 +29,11 @@ from hyreach.approach import approach_candidates
 from hyreach.goals import GoalCandidate
 from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
+from sim_backend.ground_truth_grid import voxelise
+from sim_backend.scenes import instantiate, load_scene
 from workers.control.sweep import SweepSpec
 from workers.perception.goal import NEAR_STANDOFF, TOUCH_STANDOFF
-from workers.planning.planner import plan_path
+from workers.planning.planner import make_checker, plan_path
 from workers.planning.problem import PlannerSettings, PlanningError
 
 # the service's defaults (server.schemas.ReachOptions, workers.perception.messages.DetectRequest)
@@ -74,6 +77,8 @@ class Outcome:
     reasons: list[str] = field(default_factory=list)
     plan_s: float = 0.0
     tip_to_target_m: float = float("nan")
+    waypoints: Array | None = None  # (W, 9) of the plan, when there is one
+    truth_inside: int = -1  # see `truth_inside`
 
 
 def orchestrate(
@@ -122,6 +127,7 @@ def orchestrate(
                 list(out.reasons),
                 0.0,
                 float(np.linalg.norm(tip - np.asarray(cand.target or cand.position))),
+                plan.waypoints,
             )
             if got.in_range:
                 got.plan_s = time.perf_counter() - t0
@@ -132,6 +138,20 @@ def orchestrate(
         return fallback
     out.plan_s = time.perf_counter() - t0
     return out
+
+
+def truth_inside(p: Perceived, waypoints: Array) -> int:
+    """The most soft backbone samples inside the scene's true obstacles at any of a plan's
+    `waypoints` (W, 9), or rigid samples in collision with them (counted as 100 each): the
+    ground-truth grid without the goal object itself (no carve, so nothing near the goal is
+    freed). A plan through a board that the perceived grid lacks, or that a carve let through,
+    scores above 0; one that only touches the goal scores 0."""
+    inst = instantiate(load_scene(p.scene), p.seed)
+    others = [g.shape for g in inst.goals if g.name != p.goal]
+    grid = voxelise([*inst.obstacles, *others])
+    checker = make_checker(grid, DEFAULT_ARM, PlannerSettings(tau=TAU))
+    res = checker.check(np.asarray(waypoints, float))
+    return int(np.max(res.soft_inside + 100 * res.rigid_hits))
 
 
 @dataclass
@@ -161,6 +181,8 @@ def rows_for(
         out = orchestrate(
             p.grid, p.home, [("touch", touch), ("standoff", near)], prefer_range=prefer_range
         )
+        if out.waypoints is not None:
+            out.truth_inside = truth_inside(p, out.waypoints)
         cen = census(p.grid, p.home, near + touch) if with_census else None
         err = None if p.error_m is None else p.error_m * 100
         rows.append(
@@ -177,6 +199,8 @@ def rows_for(
     out = orchestrate(
         grid, p.home, [("touch", touch), ("standoff", near)], prefer_range=prefer_range
     )
+    if out.waypoints is not None:
+        out.truth_inside = truth_inside(p, out.waypoints)
     cen = census(grid, p.home, near + touch) if with_census else None
     rows.append(Row(p.scene, p.seed, "truth", True, 0.0, len(near), len(touch), out, cen, 0.0))
     return rows
@@ -189,7 +213,8 @@ def format_row(r: Row) -> str:
         res = (
             f"PLAN a{o.attempt} {o.set_name}[{o.goal_index}] "
             f"{'in' if o.in_range else 'OUT of'} range, cost {o.cost:.2f}, "
-            f"tip-target {o.tip_to_target_m * 100:.1f} cm"
+            f"tip-target {o.tip_to_target_m * 100:.1f} cm, "
+            + (f"through true obstacles ({o.truth_inside})" if o.truth_inside else "truly clear")
         )
     elif not r.found:
         res = "goal not found"

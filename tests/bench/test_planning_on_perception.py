@@ -64,3 +64,32 @@ def test_perception_cache_round_trips(tmp_path):
     assert np.array_equal(q.grid.states, grid.states) and np.allclose(q.home, START)
     assert abs(q.error_m - np.linalg.norm(np.asarray(target.position) - APPLE.position)) < 1e-12
     assert load("synthetic", 4, tmp_path) is None
+
+
+def test_truth_inside_tells_a_plan_through_the_table_from_one_onto_the_goal():
+    """On the open scene's truth: the tip touching the apple's top is clear (the apple's own
+    voxels are freed), the tip pushed 4 cm into the table is not."""
+    from bench.planning_on_perception import truth_inside
+    from hyreach import DEFAULT_ARM
+    from hyreach.ik import solve_ik
+    from sim_backend.scenes import instantiate, load_scene
+    from workers.planning.planner import planning_bounds
+    from workers.planning.problem import PlannerSettings
+
+    inst = instantiate(load_scene("open"), 0)
+    goal = inst.goal("red apple")
+    centre, radius = np.asarray(goal.shape.position, float), float(goal.shape.radius)
+    empty = DetectionReply(found=False, query="the red apple")
+    p = Perceived("open", 0, "red apple", START, voxelise([TABLE]), empty, centre, radius, {})
+    lower, upper = planning_bounds(DEFAULT_ARM, START, PlannerSettings())
+    seeds = np.repeat(START[None], 8, axis=0) + np.random.default_rng(0).normal(0, 0.2, (8, 9))
+    seeds = np.clip(seeds, lower, upper)
+    down = np.array([0.0, 0.0, -1.0])
+    on_top, pe, _ = solve_ik(
+        DEFAULT_ARM, centre + np.array([0.0, 0.0, radius]), down, seeds, lower, upper
+    )
+    below = centre * np.array([1.0, 1.0, 0.0]) + np.array([0.06, 0.0, -0.04])
+    into, pe2, _ = solve_ik(DEFAULT_ARM, below, down, seeds, lower, upper)
+    assert pe.min() < 0.005 and pe2.min() < 0.005
+    assert truth_inside(p, on_top[[np.argmin(pe)]]) == 0
+    assert truth_inside(p, into[[np.argmin(pe2)]]) > 0

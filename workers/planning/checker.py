@@ -89,10 +89,8 @@ def carved_voxels(grid: OccupancyGrid, ball: Carve) -> NDArray[np.int64]:
     the goal's own radius, plus half a voxel diagonal). So the goal's own surface is freed even
     where it lies outside a radius perception underestimated, while a board or a wall near the
     goal, not joined to it, is not (a goal behind a board would otherwise free the board near
-    it, and the soft segment would be planned through it). A blob that runs out past `radius`
-    (the ball's shell) is more than the goal, a table it stands on or a board joined to it by
-    a voxel of stereo noise, and only its voxels within the core are freed. A ball given as
-    (centre, radius) has core = radius."""
+    it, and the soft segment would be planned through it). A ball given as (centre, radius)
+    has core = radius."""
     c, radius, core = ball_parts(ball)
     lo, hi = _ball_block(grid, c, radius + grid.voxel, 0.0)
     axes = [np.arange(a, b) for a, b in zip(lo, hi, strict=True)]
@@ -106,13 +104,7 @@ def carved_voxels(grid: OccupancyGrid, ball: Carve) -> NDArray[np.int64]:
     blobs = blobs.reshape(-1)
     in_core = d <= core + np.sqrt(3) / 2 * grid.voxel
     goal_blobs = np.unique(blobs[in_core & (blobs > 0)])
-    # a blob that runs out to the ball's shell is more than the goal: what it stands on, or a
-    # board behind which it sits, joined to it by a voxel of stereo noise; of those only the
-    # part inside the core is the goal's
-    shell = d > radius
-    crossing = np.unique(blobs[shell & np.isin(blobs, goal_blobs)])
-    own = np.isin(blobs, goal_blobs) & (~np.isin(blobs, crossing) | in_core)
-    keep = inside & (~occupied | own)
+    keep = inside & (~occupied | np.isin(blobs, goal_blobs))
     return idx[keep]
 
 

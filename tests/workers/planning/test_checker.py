@@ -267,21 +267,3 @@ def test_carving_frees_the_goal_but_not_a_board_near_it():
     freed2 = np.zeros(grid.shape, bool)
     freed2[tuple(sel2.T)] = True
     assert (freed2 & board).any()
-
-
-def test_carving_keeps_a_board_the_goal_is_joined_to_by_noise():
-    """The goal 1 cm behind a board, one voxel of stereo noise bridging the gap: the blob
-    then runs out to the carve ball's shell, so only its voxels inside the goal's core are
-    freed, none of the board's (a plan through the board otherwise passes the checker)."""
-    from workers.planning.checker import carved_voxels
-
-    grid, c, board, ball = _board_and_ball(0.01)
-    bridge = grid.index(np.array([[0.015, 0.0, 0.0]]))[0]
-    grid.states[tuple(bridge)] = OCCUPIED
-    sel = carved_voxels(grid, (c, 0.03 + 0.02, 0.03))
-    freed = np.zeros(grid.shape, bool)
-    freed[tuple(sel.T)] = True
-    d_board = np.linalg.norm(grid.centers(np.argwhere(board)) - c, axis=1)
-    assert (d_board <= 0.05).any()  # the ball reaches into the board
-    assert not (freed & board).any()
-    assert (freed | ~ball).all()  # the goal's voxels (all inside its core) are freed
