@@ -420,7 +420,7 @@ async def _check(
         ctx.store.put_artifact(ctx.job_id, name, "image/png", png(view.rgb))
         ctx.emit("artifact", name=name, artifact=f"/reach/{ctx.job_id}/artifacts/{name}")
     payload = encode_sight_request(
-        ctx.request.goal, views, target.radius, np.asarray(target.position, float)
+        ctx.request.goal, views, target.radius, np.asarray(target.position, float), target.bands
     )
     rep = decode_sighting(await ctx.call(PERCEPTION, "sight", payload, ctx.timeouts.detect))
     verdict = assess(

@@ -106,7 +106,7 @@ def find_goal(
         surface=shaped,
     )
     timings["candidates_s"] = time.perf_counter() - t2
-    target = _target(q.label, best, surface)
+    target = _target(q.label, best, surface, per_view)
     second = found[1] if len(found) > 1 else None
     reply = DetectionReply(
         found=True,
@@ -117,7 +117,9 @@ def find_goal(
         touch=touch,
         detections=flat,
         hint=None if best.confirmed else target.position,
-        runner_up=None if second is None else _target(q.label, second, np.zeros((0, 3))),
+        runner_up=(
+            None if second is None else _target(q.label, second, np.zeros((0, 3)), per_view)
+        ),
         margin=None if second is None else round(best.confidence - second.confidence, 4),
         ambiguous=second is not None and second.confidence >= AMBIGUOUS_SHARE * best.confidence,
         timings=timings,
@@ -125,8 +127,10 @@ def find_goal(
     return reply, per_view
 
 
-def _target(label: str, t: Located, surface: Array) -> Target:
-    """The message form of a located object, with a sample of its `surface` (M, 3) m."""
+def _target(label: str, t: Located, surface: Array, per_view: list[list[Detection2D]]) -> Target:
+    """The message form of a located object, with a sample of its `surface` (M, 3) m and the
+    colour bands of its supporting detections (`per_view`: every view's detections)."""
+    bands = sorted({per_view[v][i].band for v, i in t.support})
     return Target(
         label=label,
         position=(float(t.position[0]), float(t.position[1]), float(t.position[2])),
@@ -136,4 +140,5 @@ def _target(label: str, t: Located, surface: Array) -> Target:
         n_points=len(t.points),
         confirmed=t.confirmed,
         surface=tuple((float(x), float(y), float(z)) for x, y, z in surface),
+        bands=tuple(bands),
     )

@@ -307,6 +307,12 @@ class Target(BaseModel):
         "(m, world): where the tip meets a box, a mug or a banana, which its enclosing sphere "
         "does not say",
     )
+    bands: tuple[str, ...] = Field(
+        (),
+        max_length=16,
+        description="the colour bands its detections were found in (workers.perception."
+        "detection.vocabulary.BANDS): what the goal looked like, for the close-up views",
+    )
 
 
 class DetectRequest(BaseModel):

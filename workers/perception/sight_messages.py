@@ -37,6 +37,12 @@ class SightRequest(BaseModel):
     query: str = Field(min_length=1, max_length=MAX_QUERY_CHARS)
     radius: float = Field(gt=0, le=0.3, description="m")
     expected: Vec3 | None = Field(None, description="the perceived goal centre, world m")
+    bands: tuple[str, ...] = Field(
+        (),
+        max_length=16,
+        description="the colour bands the goal was found in (Target.bands): a region filling a "
+        "view counts as the goal only in these; empty: the query's",
+    )
 
 
 class ViewSighting(BaseModel):
@@ -83,12 +89,17 @@ class SightReply(BaseModel):
 
 
 def encode_sight_request(
-    query: str, views: list[CameraView], radius: float, expected: Array | None = None
+    query: str,
+    views: list[CameraView],
+    radius: float,
+    expected: Array | None = None,
+    bands: tuple[str, ...] = (),
 ) -> bytes:
     body = SightRequest(
         query=query,
         radius=radius,
         expected=None if expected is None else tuple(float(x) for x in expected),
+        bands=bands,
     )
     return pack(SIGHT_REQUEST, body, views_arrays(views))
 

@@ -34,11 +34,15 @@ def close_up_detector() -> ColourShapeDetector:
     return ColourShapeDetector(max_fraction=1.0)
 
 
-def colour_fill(image: np.ndarray, query: GoalQuery) -> Detection2D | None:
-    """The largest region of the query's colour bands when it covers `FILL_FRACTION` of the
-    image or more (score 0, label "colour fill"): at a few centimetres the goal fills the view
-    and its crop carries no shape for the classifier; None otherwise."""
-    regions = propose(image, query.search_bands, 40, 1.0)
+def colour_fill(
+    image: np.ndarray, query: GoalQuery, bands: tuple[str, ...] = ()
+) -> Detection2D | None:
+    """The largest region of the goal's colour `bands` (those it was found in; the query's
+    when empty) when it covers `FILL_FRACTION` of the image or more (score 0, label "colour
+    fill"): at a few centimetres the goal fills the view and its crop carries no shape for the
+    classifier; None otherwise. (With the query's bands alone, "the cube" takes in every
+    colour a cube may have, and a wooden board pressed against the camera fills the view.)"""
+    regions = propose(image, bands or query.search_bands, 40, 1.0)
     if not regions:
         return None
     r = max(regions, key=lambda x: x.area)
@@ -163,15 +167,18 @@ def sight(
     radius: float,
     expected: Array | None = None,
     detector: Detector | None = None,
+    bands: tuple[str, ...] = (),
 ) -> list[Sighting | None]:
-    """Per view, the goal's sighting or None when it is not detected (nor fills the view,
-    `colour_fill`). With several
+    """Per view, the goal's sighting or None when it is not detected (nor fills the view in
+    its colour `bands`, `colour_fill`). With several
     detections, the one whose located centre lies nearest `expected` (3,) world m (the target
     perception located before) wins, else the best scored."""
     det = detector or close_up_detector()
     out: list[Sighting | None] = []
     for i, view in enumerate(views):
-        dets = det.detect(view.rgb, query) or [d for d in [colour_fill(view.rgb, query)] if d]
+        dets = det.detect(view.rgb, query) or [
+            d for d in [colour_fill(view.rgb, query, bands)] if d
+        ]
         found = [sight_one(view, i, d, radius) for d in dets]
         if not found:
             out.append(None)

@@ -92,7 +92,7 @@ class PerceptionService:
         t0 = time.perf_counter()
         req, views = decode_sight_request(data)
         expected = None if req.expected is None else np.asarray(req.expected)
-        found = sight(parse_query(req.query), views, req.radius, expected, self.close_up)
+        found = sight(parse_query(req.query), views, req.radius, expected, self.close_up, req.bands)
         reply = SightReply(
             query=req.query,
             sightings=[None if s is None else ViewSighting.of(s) for s in found],

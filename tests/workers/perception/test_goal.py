@@ -13,6 +13,7 @@ def test_the_named_object_is_found_and_located(open_run):
     err = np.linalg.norm(np.asarray(r.target.position) - truth["red apple"])
     assert err < 0.02
     assert r.target.n_views >= 3 and 0 < r.target.confidence <= 1
+    assert r.target.bands == ("red",)  # what the close-up views look for (`sighting`)
     assert 1 <= len(r.candidates) <= 4 and len(r.touch) == len(r.candidates)
     c = np.asarray(r.target.position)
     for near, touch in zip(r.candidates, r.touch, strict=True):

@@ -122,3 +122,26 @@ def test_the_worker_sights_a_red_ball_and_reports_an_empty_view():
     s = rep.sightings[0]
     assert isinstance(s, ViewSighting) and s.centre_m is not None
     assert np.linalg.norm(np.asarray(s.centre_m) - centre) < 0.01
+
+
+def test_a_view_filled_by_another_colour_is_not_the_goal_found_in_green():
+    """A brown board pressed against the camera fills the view: for "the cube" (any colour a
+    cube may have) it is a colour fill, unless the goal's own bands (green, as exploration
+    found it) are given; a green fill still is one."""
+    from workers.perception.detection.query import parse_query
+    from workers.perception.sighting import colour_fill, sight
+
+    query = parse_query("the cube")
+    board = np.zeros((CAM.height, CAM.width, 3), np.uint8)
+    board[:] = (90, 60, 30)
+    filled = colour_fill(board, query)
+    assert filled is not None and filled.band == "brown"
+    assert colour_fill(board, query, ("green",)) is None
+    green = board.copy()
+    green[:] = (51, 166, 64)
+    got = colour_fill(green, query, ("green",))
+    assert got is not None and got.band == "green"
+    T = np.eye(4)
+    views = [CameraView(board, T, CAM.K, 0.0), CameraView(green, T, CAM.K, 0.0)]  # type: ignore[arg-type]
+    found = sight(query, views, 0.03, bands=("green",))
+    assert found[0] is None and found[1] is not None
