@@ -68,7 +68,8 @@ async def plan_reach(
                 goal_region=region,
                 seed=attempt,
             )
-            payload = encode_request(grid, start, list(cands), settings)
+            surface = detection.target.surface if detection.target is not None else ()
+            payload = encode_request(grid, start, list(cands), settings, np.asarray(surface))
             timeout = settings.time_budget + ctx.timeouts.plan_margin
             with ctx.timed("planning"):
                 data = await ctx.call(PLANNING, "plan", payload, timeout)

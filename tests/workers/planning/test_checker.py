@@ -267,3 +267,43 @@ def test_carving_frees_the_goal_but_not_a_board_near_it():
     freed2 = np.zeros(grid.shape, bool)
     freed2[tuple(sel2.T)] = True
     assert (freed2 & board).any()
+
+
+def test_carving_keeps_a_board_the_goal_is_joined_to_by_noise():
+    """The goal 1 cm behind a board, one voxel of stereo noise bridging the gap: the blob
+    then runs out to the carve ball's shell, so of it only the goal's core is freed, none of
+    the board (freed, the board let plans pass the soft segment through it)."""
+    from workers.planning.checker import carved_voxels
+
+    grid, c, board, ball = _board_and_ball(0.01)
+    bridge = grid.index(np.array([[0.015, 0.0, 0.0]]))[0]
+    grid.states[tuple(bridge)] = OCCUPIED
+    sel = carved_voxels(grid, (c, 0.03 + 0.02, 0.03))
+    freed = np.zeros(grid.shape, bool)
+    freed[tuple(sel.T)] = True
+    d_board = np.linalg.norm(grid.centers(np.argwhere(board)) - c, axis=1)
+    assert (d_board <= 0.05).any()  # the ball reaches into the board
+    assert not (freed & board).any()
+    assert (freed | ~ball).all()  # the goal's voxels (all inside its core) are freed
+
+
+def test_carving_frees_the_goal_surface_it_is_given_beyond_an_underestimated_core():
+    """Joined to the board by noise and its radius underestimated by 1 cm, the goal keeps
+    its outer voxels occupied, unless its reconstructed surface points are given: then the
+    voxels holding them are freed too, and still none of the board."""
+    from workers.planning.checker import carved_voxels
+
+    grid, c, board, ball = _board_and_ball(0.01)
+    bridge = grid.index(np.array([[0.015, 0.0, 0.0]]))[0]
+    grid.states[tuple(bridge)] = OCCUPIED
+    centres = grid.centers(np.argwhere(np.ones(grid.shape, bool))).reshape(*grid.shape, 3)
+    outer = ball & (np.linalg.norm(centres - c, axis=-1) > 0.02 + 0.0087)
+    assert outer.any()
+    without = np.zeros(grid.shape, bool)
+    without[tuple(carved_voxels(grid, (c, 0.02 + 0.02, 0.02)).T)] = True
+    assert not (without & outer).any()
+    surface = grid.centers(np.argwhere(outer))
+    with_pts = np.zeros(grid.shape, bool)
+    with_pts[tuple(carved_voxels(grid, (c, 0.02 + 0.02, 0.02, surface)).T)] = True
+    assert (with_pts | ~outer).all()
+    assert not (with_pts & board).any()
