@@ -19,7 +19,6 @@ from hyreach.ik import solve_ik
 from hyreach.occupancy import FREE, UNKNOWN, OccupancyGrid
 from hyreach.se3 import Array
 from workers.control.sweep import SweepSpec
-from workers.planning.checker import Carve, ball_parts, ball_surface
 from workers.planning.planner import make_checker, planning_bounds, target_balls
 from workers.planning.problem import PlannerSettings
 
@@ -70,11 +69,6 @@ class Census:
         return sum(c.feasible for c in self.candidates)
 
 
-def _parts(ball: Carve) -> tuple[Array, float, float, Array]:
-    """(centre, radius, core, surface) of a carve ball."""
-    return (*ball_parts(ball), ball_surface(ball))
-
-
 def unknown_as_free(grid: OccupancyGrid) -> OccupancyGrid:
     """A copy of `grid` with every unknown voxel free (counterfactual, diagnostics only)."""
     states = grid.states.copy()
@@ -101,8 +95,7 @@ def census(
     balls = target_balls(candidates, s.carve_margin)
     checker = make_checker(grid, arm, s, balls)
     relaxed = make_checker(unknown_as_free(grid), arm, s, balls)
-    wide = [(c, r + WIDER_CARVE, k + WIDER_CARVE, p) for c, r, k, p in map(_parts, balls)]
-    wider = make_checker(grid, arm, s, wide)
+    wider = make_checker(grid, arm, s, [(c, r + WIDER_CARVE, k + WIDER_CARVE) for c, r, k in balls])
     lower, upper = planning_bounds(arm, start, s)
     lo_c, hi_c = SweepSpec().bounds()
     out = []

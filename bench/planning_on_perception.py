@@ -89,7 +89,6 @@ def orchestrate(
     time_budget: float = TIME_BUDGET,
     attempts: int = PLAN_ATTEMPTS,
     prefer_range: bool = True,
-    surface: Array | None = None,
 ) -> Outcome:
     """`plan_reach`'s loop in-process: the first plan in the controller's range, else the
     first plan at all. `prefer_range` also hands the planner that range as its preferred
@@ -109,7 +108,7 @@ def orchestrate(
                 tau=tau, time_budget=min(120.0, time_budget * (1 + attempt)), seed=attempt, **extra
             )
             try:
-                plan = plan_path(grid, DEFAULT_ARM, start, cands, s, surface)
+                plan = plan_path(grid, DEFAULT_ARM, start, cands, s)
             except PlanningError as exc:
                 out.reasons.append(exc.reason)
                 if exc.reason == "start_infeasible":
@@ -180,11 +179,7 @@ def rows_for(
         else:
             near, touch = detection_candidates(p.grid, np.asarray(t.position), t.radius)
         out = orchestrate(
-            p.grid,
-            p.home,
-            [("touch", touch), ("standoff", near)],
-            prefer_range=prefer_range,
-            surface=np.asarray(t.surface).reshape(-1, 3),
+            p.grid, p.home, [("touch", touch), ("standoff", near)], prefer_range=prefer_range
         )
         if out.waypoints is not None:
             out.truth_inside = truth_inside(p, out.waypoints)

@@ -68,8 +68,7 @@ async def plan_reach(
                 goal_region=region,
                 seed=attempt,
             )
-            surface = detection.target.surface if detection.target is not None else ()
-            payload = encode_request(grid, start, list(cands), settings, np.asarray(surface))
+            payload = encode_request(grid, start, list(cands), settings)
             timeout = settings.time_budget + ctx.timeouts.plan_margin
             with ctx.timed("planning"):
                 data = await ctx.call(PLANNING, "plan", payload, timeout)

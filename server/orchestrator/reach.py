@@ -101,7 +101,6 @@ def motion_guard(ctx: JobContext, grid: OccupancyGrid, target: Target) -> GuardS
         target=(float(target.position[0]), float(target.position[1]), float(target.position[2])),
         target_radius=float(target.radius),
         carve_margin=PlannerSettings().carve_margin,
-        surface=target.surface,
     )
 
 

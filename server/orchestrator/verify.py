@@ -270,12 +270,7 @@ def job_checker(ctx: JobContext, grid: OccupancyGrid, target: Target) -> Feasibi
     opts = ctx.request.options
     settings = PlannerSettings(method=opts.method, tau=opts.tau)
     carve = [
-        (
-            np.asarray(target.position, float),
-            target.radius + settings.carve_margin,
-            target.radius,
-            np.asarray(target.surface, float).reshape(-1, 3),
-        )
+        (np.asarray(target.position, float), target.radius + settings.carve_margin, target.radius)
     ]
     return make_checker(grid, DEFAULT_ARM, settings, carve)
 

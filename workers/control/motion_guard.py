@@ -31,8 +31,8 @@ EDGE_SAMPLES = 16  # configurations checked along a move where the edge is not c
 
 class GuardSpec(BaseModel):
     """The grid's frame (`origin` (3,) m, `voxel` m), the job's `method` and `tau`, and the goal
-    object's perceived centre `target` (3,) m, `target_radius` m and reconstructed `surface`
-    points (m) (carved as the planner carves it, with its `carve_margin` m)."""
+    object's perceived centre `target` (3,) m and `target_radius` m (carved as the planner
+    carves it, with its `carve_margin` m)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
@@ -43,7 +43,6 @@ class GuardSpec(BaseModel):
     target: tuple[float, float, float] | None = None
     target_radius: float = Field(0.0, ge=0, le=1.0)
     carve_margin: float = Field(0.02, ge=0, le=0.05)
-    surface: tuple[tuple[float, float, float], ...] = Field((), max_length=4096)
 
 
 @dataclass
@@ -68,7 +67,6 @@ class MotionGuard:
                     np.asarray(spec.target, float),
                     spec.target_radius + spec.carve_margin,
                     spec.target_radius,
-                    np.asarray(spec.surface, float).reshape(-1, 3),
                 )
             ]
         )

@@ -12,11 +12,10 @@ segment may brush up to tau samples against things but never go through a wall, 
 (which lets a thin wall be crossed at the cost of a point or two). "tip" is the No-Shape
 ablation: only the end effector is checked. Rigid links are capsules in every mode.
 `rigid_only` makes every soft sample strict (the Rigid Only arm).
-`carve` lists balls (centre (3,) m, radius m[, core m[, surface points (M, 3) m]]) around goal
-objects: the soft segment may touch those freely (it is meant to reach the goal), while the
-rigid links still keep clear of them; occupied voxels are freed only where they are the goal's
-(within its core, holding its surface points, or joined to its core and not running on past the
-ball), so nothing else near the goal (a board in front of it) is carved away (`carved_voxels`).
+`carve` lists balls (centre (3,) m, radius m[, core m]) around goal objects: the soft segment
+may touch those freely (it is meant to reach the goal), while the rigid links still keep clear of
+them; occupied voxels are freed only where they are joined to the goal's core (its own radius),
+so nothing else near the goal (a board in front of it) is carved away (`carved_voxels`).
 In every mode a configuration whose arm collides with itself is infeasible
 (`hyreach.self_collision`: rigid link against rigid link, soft segment against the rigid arm;
 `self_collision=False` turns it off): its capsules must keep the motion margin's share of
@@ -72,7 +71,7 @@ CARVE_REACH = 0.08  # m: beyond every soft need (radius + margins), well below t
 SELF_NEED = 0.0  # m: the self-collision capsules' clearance without the motion margin
 
 
-Carve = tuple[Array, float] | tuple[Array, float, float] | tuple[Array, float, float, Array]
+Carve = tuple[Array, float] | tuple[Array, float, float]
 
 
 def ball_parts(ball: Carve) -> tuple[Array, float, float]:
@@ -82,26 +81,16 @@ def ball_parts(ball: Carve) -> tuple[Array, float, float]:
     return centre, radius, min(core, radius)
 
 
-def ball_surface(ball: Carve) -> Array:
-    """The goal's reconstructed surface points (M, 3) m a carve ball carries (M = 0 without)."""
-    if len(ball) > 3:
-        return np.asarray(ball[3], float).reshape(-1, 3)
-    return np.zeros((0, 3))
-
-
 def carved_voxels(grid: OccupancyGrid, ball: Carve) -> NDArray[np.int64]:
-    """Indices (N, 3) of the voxels a carve ball (centre, radius, core[, surface]) frees: every
-    voxel whose centre lies within `radius` plus a voxel (the goal's radius plus the carve
-    margin), except occupied voxels that are not the goal's. An occupied voxel is the goal's
-    when it lies within `core` (the goal's own radius) plus half a voxel diagonal, when it
-    holds one of the goal's reconstructed `surface` points (M, 3) m (so the goal's own surface
-    is freed where it lies outside a radius perception underestimated), or when its
-    26-connected blob of occupied voxels inside the ball reaches the core and stays inside
-    `radius`. A blob that runs out to the ball's shell is more than the goal: the table it
-    stands on, leaves around it, or a board behind which it sits, joined to it in the grid
-    because the two are less than a voxel apart (the truth's rasterisation) or by a voxel of
-    stereo noise. Freed, such a board let plans pass the soft segment through it to a goal
-    behind it. A ball given as (centre, radius) has core = radius."""
+    """Indices (N, 3) of the voxels a carve ball (centre, radius, core) frees: every voxel
+    whose centre lies within `radius` plus a voxel (the goal's radius plus the carve margin),
+    except occupied voxels that do not belong to the goal: an occupied voxel is freed only when
+    its 26-connected blob of occupied voxels inside the ball reaches the core (within `core`,
+    the goal's own radius, plus half a voxel diagonal). So the goal's own surface is freed even
+    where it lies outside a radius perception underestimated, while a board or a wall near the
+    goal, not joined to it, is not (a goal behind a board would otherwise free the board near
+    it, and the soft segment would be planned through it). A ball given as (centre, radius)
+    has core = radius."""
     c, radius, core = ball_parts(ball)
     lo, hi = _ball_block(grid, c, radius + grid.voxel, 0.0)
     axes = [np.arange(a, b) for a, b in zip(lo, hi, strict=True)]
@@ -115,16 +104,7 @@ def carved_voxels(grid: OccupancyGrid, ball: Carve) -> NDArray[np.int64]:
     blobs = blobs.reshape(-1)
     in_core = d <= core + np.sqrt(3) / 2 * grid.voxel
     goal_blobs = np.unique(blobs[in_core & (blobs > 0)])
-    crossing = np.unique(blobs[(d > radius) & np.isin(blobs, goal_blobs)])
-    own = in_core | (np.isin(blobs, goal_blobs) & ~np.isin(blobs, crossing))
-    pts = ball_surface(ball)
-    if len(pts):
-        held = np.zeros(tuple(hi - lo), dtype=bool)
-        k = np.floor((pts - grid.origin) / grid.voxel).astype(np.int64) - lo
-        k = k[np.all((k >= 0) & (k < hi - lo), axis=1)]
-        held[tuple(k.T)] = True
-        own |= held.reshape(-1)
-    keep = inside & (~occupied | own)
+    keep = inside & (~occupied | np.isin(blobs, goal_blobs))
     return idx[keep]
 
 
@@ -212,7 +192,7 @@ class FeasibilityChecker:
         self._clearance = _clearance_mm(grid, unknown)
         soft_unknown = unknown if soft_unknown is None or rigid_only else soft_unknown
         self.unknown, self.soft_unknown = unknown, soft_unknown
-        self.carve: list[Carve] = [(*ball_parts(b), ball_surface(b)) for b in carve or []]
+        self.carve = [ball_parts(b) for b in carve or []]
         soft_base = (
             self._clearance if soft_unknown == unknown else _clearance_mm(grid, soft_unknown)
         )

@@ -24,12 +24,6 @@ class PlanRequest(BaseModel):
     settings: PlannerSettings = Field(default_factory=PlannerSettings)
     grid_origin: tuple[float, float, float]
     grid_voxel: float = Field(gt=0, le=0.2)
-    surface: list[tuple[float, float, float]] = Field(
-        default_factory=list,
-        max_length=4096,
-        description="the goal objects' reconstructed surface points, world m: the soft segment "
-        "may touch the occupied voxels holding them (the goal's own surface beyond its radius)",
-    )
 
 
 class PlanReply(BaseModel):
@@ -56,16 +50,13 @@ def encode_request(
     start: Array,
     candidates: list[GoalCandidate],
     settings: PlannerSettings | None = None,
-    surface: Array | None = None,
 ) -> bytes:
-    pts = () if surface is None else np.asarray(surface, float).reshape(-1, 3)
     body = PlanRequest(
         start=tuple(float(x) for x in start),
         candidates=candidates,
         settings=settings or PlannerSettings(),
         grid_origin=tuple(grid.origin),
         grid_voxel=grid.voxel,
-        surface=[(float(x), float(y), float(z)) for x, y, z in pts],
     )
     return pack(PLAN_REQUEST, body, {"grid_states": grid.states})
 

@@ -31,24 +31,17 @@ MOTION_MARGIN = 0.004  # m: clearance added to every check so edges are safe bet
 
 
 def target_balls(
-    candidates: list[GoalCandidate], margin: float = CARVE_MARGIN, surface: Array | None = None
-) -> list[Carve]:
-    """(centre, radius + `margin`, radius, surface) of the distinct goal objects the candidates
-    name (m): the balls the soft segment may touch freely (`PlannerSettings.carve_margin`), the
-    goal's own radius their core, and of the goal's reconstructed `surface` points (M, 3) m
-    those inside each ball (`workers.planning.checker.carved_voxels`)."""
+    candidates: list[GoalCandidate], margin: float = CARVE_MARGIN
+) -> list[tuple[Array, float, float]]:
+    """(centre, radius + `margin`, radius) of the distinct goal objects the candidates name
+    (m): the balls the soft segment may touch freely (`PlannerSettings.carve_margin`), the
+    goal's own radius their core (`workers.planning.checker`)."""
     balls: dict[tuple[float, ...], float] = {}
     for c in candidates:
         if c.target is not None:
             key = tuple(round(x, 4) for x in c.target)
             balls[key] = max(balls.get(key, 0.0), c.target_radius)
-    pts = np.zeros((0, 3)) if surface is None else np.asarray(surface, float).reshape(-1, 3)
-    out: list[Carve] = []
-    for k, r in balls.items():
-        centre = np.asarray(k)
-        near = pts[np.linalg.norm(pts - centre, axis=1) <= r + margin]
-        out.append((centre, r + margin, r, near))
-    return out
+    return [(np.asarray(k), r + margin, r) for k, r in balls.items()]
 
 
 def max_reach(arm: ArmDescription) -> float:
@@ -167,11 +160,9 @@ def plan_path(
     start: Array,
     candidates: list[GoalCandidate],
     settings: PlannerSettings | None = None,
-    surface: Array | None = None,
 ) -> Plan:
-    """Plan from actuation `start` (9,) to any of `candidates` in `grid`, the goal objects'
-    reconstructed `surface` points (M, 3) m (when given) carved with them (`target_balls`);
-    raises `PlanningError` with a reason code when no plan is found within the budget."""
+    """Plan from actuation `start` (9,) to any of `candidates` in `grid`; raises
+    `PlanningError` with a reason code when no plan is found within the budget."""
     s = settings or PlannerSettings()
     t0 = time.perf_counter()
     start = validate_actuation(start)
@@ -180,7 +171,7 @@ def plan_path(
     if not candidates:
         raise LimitError("at least one goal candidate is needed")
     check_workspace(grid, arm, candidates)
-    checker = make_checker(grid, arm, s, target_balls(candidates, s.carve_margin, surface))
+    checker = make_checker(grid, arm, s, target_balls(candidates, s.carve_margin))
     t_setup = time.perf_counter()
     deadline = t_setup + s.time_budget  # the budget covers IK and search; setup is per grid
     lower, upper = planning_bounds(arm, start, s)

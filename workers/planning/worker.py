@@ -58,12 +58,7 @@ class PlanningService:
             ) from None
         try:
             plan = plan_path(
-                self._cached(grid),
-                self.arm,
-                np.asarray(req.start),
-                req.candidates,
-                req.settings,
-                np.asarray(req.surface, float).reshape(-1, 3),
+                self._cached(grid), self.arm, np.asarray(req.start), req.candidates, req.settings
             )
         except PlanningError as exc:
             return encode_reply(None, exc)

@@ -70,27 +70,3 @@ def test_plan_over_zenoh(hub, scene_grids, home):
         ws.close()
         cs.close()
     assert DEFAULT_ARM.backbone.n_points == 50
-
-
-def test_the_goal_surface_travels_with_the_request_and_is_carved(scene_grids, home):
-    """The request's surface points decode as sent; planned with them, the mug's voxels that
-    hold them are the goal's (carved), and the plan goes through."""
-    from workers.planning.checker import carved_voxels
-    from workers.planning.messages import decode_request
-    from workers.planning.planner import target_balls
-
-    inst, grid = scene_grids["open"]
-    cands = free_candidates(grid, inst.goal("blue mug"))
-    mug = np.asarray(inst.goal("blue mug").shape.position, float)
-    occupied = np.argwhere(grid.states == 2)
-    centres = grid.centers(occupied)
-    near = centres[np.linalg.norm(centres - mug, axis=1) < 0.06][:50]
-    req, _ = decode_request(encode_request(grid, home, cands, PlannerSettings(seed=3), near))
-    assert np.allclose(np.asarray(req.surface), near)
-    balls = target_balls(cands, 0.02, np.asarray(req.surface))
-    assert len(balls) == 1 and len(balls[0][3]) == len(near)  # type: ignore[misc]
-    freed = {tuple(v) for v in carved_voxels(grid, balls[0])}
-    held = {tuple(v) for v in grid.index(near)[0]}
-    assert held <= freed
-    plan = decode_reply(PlanningService().plan(encode_request(grid, home, cands, None, near)))
-    assert plan.waypoints.shape[1] == 9
