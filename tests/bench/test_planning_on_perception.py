@@ -67,8 +67,9 @@ def test_perception_cache_round_trips(tmp_path):
 
 
 def test_truth_inside_tells_a_plan_through_the_table_from_one_onto_the_goal():
-    """On the open scene's truth: the tip touching the apple's top is clear (the apple's own
-    voxels are freed), the tip pushed 4 cm into the table is not."""
+    """On the open scene's truth: the tip touching the apple's top is clear (the goal object
+    is left out of the truth it is checked against), the tip pushed 4 cm into the table is
+    not."""
     from bench.planning_on_perception import truth_inside
     from hyreach import DEFAULT_ARM
     from hyreach.ik import solve_ik
