@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Create or refresh the project's virtual environment: system library, venv, packages.
+# Create or refresh the project's virtual environment: system packages, venv, packages.
 # Idempotent: reinstalls only when pyproject.toml changed since the last successful run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,6 +11,13 @@ if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then
   echo "bootstrap: installing libusb-1.0-0 (needed by open3d)"
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
   $SUDO apt-get update -qq && $SUDO apt-get install -y -qq libusb-1.0-0 >/dev/null
+fi
+
+# the operator page's browser tests drive Debian's Chromium (Playwright never downloads one)
+if [ ! -x /usr/bin/chromium ]; then
+  echo "bootstrap: installing chromium (the operator page's browser tests)"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq && $SUDO apt-get install -y -qq chromium >/dev/null
 fi
 
 if [ ! -x "$VENV/bin/python" ]; then

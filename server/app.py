@@ -13,6 +13,7 @@ from typing import Any
 import zenoh
 from fastapi import Depends, FastAPI, Request, Response
 from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 from fastapi.routing import APIRoute
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
@@ -25,6 +26,7 @@ from server.events import EventBus
 from server.fleet import Fleet
 from server.limits import BodyLimit
 from server.metrics import Metrics
+from server.operator_page import mount_operator_page
 from server.orchestrator import JobManager
 from server.routes import arms, events, health, reach
 from server.schemas import ErrorBody
@@ -73,8 +75,9 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         title="HyReach gateway",
         version=VERSION,
         description="Reach objects named in plain words with a hybrid rigid-soft arm. Every "
-        "route but /healthz and /readyz needs the X-API-Key header (WebSocket: the header or "
-        "?api_key=).",
+        "route but /healthz, /readyz and the operator page's files (/, /ui/*) needs the "
+        "X-API-Key header (WebSocket: the header, or the subprotocol hyreach.key.<base64url "
+        "of the key> offered beside hyreach, or ?api_key=).",
         lifespan=lifespan,
         openapi_url=None,  # served below behind the key; no /docs or /redoc pages
         docs_url=None,
@@ -127,6 +130,15 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
             headers["Allow"] = ", ".join(sorted(methods))
         return JSONResponse({"detail": exc.detail}, exc.status_code, headers=headers)
 
+    if cfg.operator_page:
+        mount_operator_page(app)
+    if cfg.cors_origins:  # the page is same-origin; other origins only when listed
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=list(cfg.cors_origins),
+            allow_methods=["GET", "POST", "DELETE"],
+            allow_headers=["X-API-Key", "Content-Type"],
+        )
     app.add_middleware(Measure)
     app.add_middleware(BodyLimit, max_bytes=cfg.max_body_bytes, timeout_s=cfg.body_timeout_s)
     return app

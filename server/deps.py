@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import base64
+import binascii
 import hmac
 from dataclasses import dataclass
 from typing import Annotated
@@ -54,9 +56,34 @@ def require_key(gw: GatewayDep, key: Annotated[str | None, Security(_key_header)
         )
 
 
+WS_PROTOCOL = "hyreach"  # the subprotocol the gateway answers with
+WS_KEY_PROTOCOL = "hyreach.key."  # + the key, base64url (padding optional)
+
+
+def ws_protocols(websocket: WebSocket) -> list[str]:
+    """The subprotocols the client offered (Sec-WebSocket-Protocol), in order."""
+    raw = websocket.headers.get("sec-websocket-protocol", "")
+    return [p.strip() for p in raw.split(",") if p.strip()]
+
+
 def ws_key(websocket: WebSocket) -> str | None:
-    """A WebSocket's key: the X-API-Key header, or `?api_key=` for browsers."""
+    """A WebSocket's key: the X-API-Key header; from a browser, which cannot set headers, the
+    offered subprotocol `hyreach.key.<base64url of the key>` (beside `hyreach`, which the
+    gateway answers with), so the key is never in a URL that a log records; `?api_key=` is
+    still read for older clients."""
+    for p in ws_protocols(websocket):
+        if p.startswith(WS_KEY_PROTOCOL):
+            text = p[len(WS_KEY_PROTOCOL) :]
+            try:
+                return base64.urlsafe_b64decode(text + "=" * (-len(text) % 4)).decode()
+            except (binascii.Error, UnicodeDecodeError):
+                return None
     return websocket.headers.get(API_KEY_HEADER) or websocket.query_params.get("api_key")
+
+
+def ws_subprotocol(websocket: WebSocket) -> str | None:
+    """The subprotocol to accept with: `hyreach` when offered, else none."""
+    return WS_PROTOCOL if WS_PROTOCOL in ws_protocols(websocket) else None
 
 
 def job_view(job: StoredJob) -> ReachJob:

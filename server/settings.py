@@ -57,3 +57,7 @@ class GatewaySettings(BaseSettings):
     )
     timeouts: StageTimeouts = Field(default_factory=StageTimeouts)
     ws_ping_s: float = Field(20.0, gt=0)
+    operator_page: bool = Field(True, description="serve the operator's page at / and /ui")
+    cors_origins: tuple[str, ...] = Field(
+        (), description="other origins whose pages may call this gateway (CORS); none by default"
+    )

@@ -17,6 +17,7 @@ from server.orchestrator.correcting import correction, correction_start, deflect
 from server.orchestrator.executing import execute
 from server.orchestrator.pictures import path_picture
 from server.orchestrator.planning import plan_reach
+from server.orchestrator.scene3d import publish
 from server.orchestrator.scoring import Scorer
 from server.orchestrator.sensing import Scene, detect, explore, find_goal, reconstruct
 from server.orchestrator.verify import Verdict, final_check, job_checker, perceived_gap
@@ -267,6 +268,9 @@ async def _follow(
     if scorer is not None:
         await scorer.mark("executing")
     target = np.asarray(detection.target.position, float)
+    scene.view3d.detection(detection)  # the detection followed (a correction's, say)
+    scene.view3d.plan(plan.waypoints, plan.tip_poses)
+    publish(ctx, scene.view3d)
     # a plan to a stand-off goal ends off the surface: the guarded approach closes the gap
     standoff = cand in detection.candidates
     run = await execute(
@@ -287,6 +291,8 @@ async def _follow(
     )
     ctx.store.put_artifact(ctx.job_id, "path.png", "image/png", picture)
     ctx.emit("artifact", name="path.png", artifact=f"/reach/{ctx.job_id}/artifacts/path.png")
+    scene.view3d.executed(executed)
+    publish(ctx, scene.view3d)
     if scorer is not None:
         await scorer.finish()
     errors = [run.waypoints.get(i, {}).get("position_error_m") for i in range(len(path))]

@@ -14,6 +14,7 @@ from hyreach.se3 import Array
 from hyreach.state import CameraView, JointState
 from server.orchestrator.context import PERCEPTION, ArmLink, JobContext, ReachFailedError
 from server.orchestrator.pictures import png
+from server.orchestrator.scene3d import Scene3D, publish
 from server.schemas import JobState
 from workers.perception.cloud import PointCloud
 from workers.perception.exploration import ExplorationSettings
@@ -42,6 +43,7 @@ class Scene:
     # space no view covered counts as free (`ReconstructionSettings.operator_guarantee`)
     operator_guarantee: bool = False
     grid: OccupancyGrid | None = None
+    view3d: Scene3D = field(default_factory=Scene3D)  # the operator page's 3-D view
 
 
 async def explore(
@@ -123,6 +125,8 @@ async def reconstruct(ctx: JobContext, scene: Scene) -> None:
         grid_voxel_m=rep.grid_voxel,
         timings=rep.timings,
     )
+    scene.view3d.reconstruction(scene.cloud, scene.grid, scene.views)
+    publish(ctx, scene.view3d)
 
 
 async def detect(ctx: JobContext, scene: Scene) -> DetectionReply:
@@ -146,6 +150,9 @@ async def detect(ctx: JobContext, scene: Scene) -> DetectionReply:
         detections=[d.model_dump() for d in rep.detections[:16]],
         timings=rep.timings,
     )
+    if rep.target is not None:
+        scene.view3d.detection(rep)
+        publish(ctx, scene.view3d)
     return rep
 
 

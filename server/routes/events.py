@@ -1,8 +1,10 @@
 """WS /reach/{id}/events?after=N: the job's events after N from the store, then live ones,
 each once, in order; the stream closes (1000) after the `final` event, or at once when the job
 has ended and nothing after N is left. A malformed `after` (not an integer from 0 to 2**63 - 1)
-or job id is refused before the handshake (HTTP 400 naming it). Without the key the socket
-closes with 1008 (policy violation); an unknown job closes with 4404."""
+or job id is refused before the handshake (HTTP 400 naming it). The key comes as the X-API-Key
+header or, from a browser, as the subprotocol `hyreach.key.<base64url>` offered beside
+`hyreach` (`server.deps.ws_key`). Without the key the socket closes with 1008 (policy
+violation); an unknown job closes with 4404."""
 
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from fastapi.responses import JSONResponse
 from starlette.websockets import WebSocketState
 
-from server.deps import Gateway, key_ok, ws_key
+from server.deps import Gateway, key_ok, ws_key, ws_subprotocol
 from server.schemas import ReachEvent
 
 router = APIRouter(tags=["reach"])
@@ -40,7 +42,7 @@ async def events(websocket: WebSocket, job_id: str) -> None:
         await websocket.send_denial_response(JSONResponse({"detail": bad}, status_code=400))
         return
     after = int(after_text)
-    await websocket.accept()
+    await websocket.accept(subprotocol=ws_subprotocol(websocket))
     if not key_ok(gw.settings, ws_key(websocket)):
         await websocket.close(POLICY_VIOLATION, "missing or invalid API key")
         return

@@ -112,7 +112,7 @@ async def cancel(job_id: JobId, gw: GatewayDep) -> ReachJob:
 
 @router.get("/{job_id}/artifacts", response_model=list[str], responses=ERRORS)
 async def artifacts(job_id: JobId, gw: GatewayDep) -> list[str]:
-    """Names of the run's pictures (tip-camera views, the path picture)."""
+    """Names of the run's artifacts (tip-camera views, the path picture, scene3d.bin)."""
     if gw.store.get(job_id) is None:
         raise HTTPException(404, f"no job {job_id}")
     return gw.store.artifact_names(job_id)
@@ -120,14 +120,19 @@ async def artifacts(job_id: JobId, gw: GatewayDep) -> list[str]:
 
 @router.get(
     "/{job_id}/artifacts/{name}",
-    responses={**ERRORS, 200: {"content": {"image/png": {}}}},
+    responses={
+        **ERRORS,
+        200: {"content": {"image/png": {}, "application/octet-stream": {}}},
+    },
     response_class=Response,
 )
 async def artifact(
     job_id: JobId,
-    name: Annotated[str, Path(pattern=r"^[A-Za-z0-9_\-]{1,64}\.png$")],
+    name: Annotated[str, Path(pattern=r"^[A-Za-z0-9_\-]{1,64}\.(png|bin)$")],
     gw: GatewayDep,
 ) -> Response:
+    """One artifact: a PNG picture, or `scene3d.bin`, the job's 3-D view (its layout:
+    `server.orchestrator.scene3d`)."""
     got = gw.store.artifact(job_id, name)
     if got is None:
         raise HTTPException(404, f"no artifact {name} for job {job_id}")

@@ -5,6 +5,8 @@ nothing is left to send."""
 
 from __future__ import annotations
 
+import base64
+
 import pytest
 from fastapi.testclient import TestClient
 from starlette.testclient import WebSocketDenialResponse
@@ -92,3 +94,30 @@ def test_replay_after_n_then_live(client: TestClient, job: str, after: int) -> N
         assert [ws.receive_json()["seq"] for _ in range(2)] == [13, 14]
         with pytest.raises(WebSocketDisconnect):
             ws.receive_json()
+
+
+def _key_protocol(key: str) -> str:
+    return "hyreach.key." + base64.urlsafe_b64encode(key.encode()).decode().rstrip("=")
+
+
+def test_a_browser_sends_the_key_as_a_subprotocol(client: TestClient, job: str) -> None:
+    """The page's way (a browser cannot set headers): `hyreach` and `hyreach.key.<b64url>`;
+    the gateway answers with `hyreach` and never echoes the key."""
+    offered = ["hyreach", _key_protocol(HEADERS["X-API-Key"])]
+    with client.websocket_connect(f"/reach/{job}/events?after=7", subprotocols=offered) as ws:
+        assert ws.accepted_subprotocol == "hyreach"
+        assert [ws.receive_json()["seq"] for _ in range(3)] == [8, 9, 10]
+
+
+@pytest.mark.parametrize(
+    "protocol", [_key_protocol("wrong-key-123"), "hyreach.key.%%%", "hyreach.key."]
+)
+def test_a_wrong_or_garbled_key_subprotocol_is_refused(
+    client: TestClient, job: str, protocol: str
+) -> None:
+    with (
+        client.websocket_connect(f"/reach/{job}/events", subprotocols=["hyreach", protocol]) as ws,
+        pytest.raises(WebSocketDisconnect) as err,
+    ):
+        ws.receive_json()
+    assert err.value.code == 1008
