@@ -41,7 +41,9 @@ RUN pip install --no-cache-dir /tmp/dist/hyreach-*.whl \
 workers.perception.worker, workers.planning.worker, workers.control.worker, workers.arm.node; \
 from workers.control.policy import Pose2ActPolicy; Pose2ActPolicy.load(); \
 from workers.perception.detection.classifier import load_classifier; load_classifier()" \
- && hyreach --help > /dev/null
+ && hyreach --help > /dev/null \
+ && python -m workers.runtime.warmup
+# (the last step compiles the numba kernels into site-packages' caches: no container compiles)
 
 # non-root; the job store lives on a volume; relative outputs (out/...) go to its home
 RUN useradd --create-home --uid 1000 hyreach && mkdir -p /data && chown hyreach /data

@@ -34,3 +34,7 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
   "$VENV/bin/python" -m pip install -q -e ".[dev]"
   echo "$WANT" > "$STAMP"
 fi
+
+# numba compiles the kernels on first use and caches them beside their modules: do it now, so
+# that no reach waits on it (a cache hit takes a second or two)
+"$VENV/bin/python" -m workers.runtime.warmup

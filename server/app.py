@@ -34,6 +34,7 @@ from server.settings import GatewaySettings
 from server.store import JobStore
 from workers.runtime import logs
 from workers.runtime.session import ZenohSettings, open_session
+from workers.runtime.warmup import warm
 
 log = logging.getLogger(__name__)
 VERSION = "0.1.0"
@@ -51,6 +52,7 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        warm("gateway")  # the safe-moves kernels, before the first reach needs them
         store = JobStore(cfg.db_path)
         session: zenoh.Session = open_session(_zenoh_settings(cfg))
         fleet = Fleet(session)

@@ -156,7 +156,16 @@ class ReachResult(BaseModel):
     rigid_contacts: int | None = Field(None, description="truth: motions with rigid contact")
     soft_contacts: int | None = Field(None, description="truth: motions with soft contact")
     scored_object: str | None = None
-    timings_s: dict[str, float] = Field(default_factory=dict)
+    timings_s: dict[str, float] = Field(
+        default_factory=dict, description="seconds in each timed section, summed over rounds"
+    )
+    profile_s: dict[str, dict[str, float]] = Field(
+        default_factory=dict,
+        description="inside each section of timings_s, seconds by part: `call.<kind>.<verb>` "
+        "a worker call's wall time at the gateway, `worker.<kind>.<part>` what the worker "
+        "measured inside it, `arm.<verb>` the arm's calls, `other` the rest (the gateway's own "
+        "work: PNG encoding, storing, events)",
+    )
 
 
 class ReachJob(BaseModel):

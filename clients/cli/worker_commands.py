@@ -68,6 +68,14 @@ def cmd_worker(args: argparse.Namespace) -> int:
     scenes = scene_catalog(args.scenes_dir) if args.kind == "arm" else None
     worker_id = args.id or f"{socket.gethostname()}-{args.kind}"
     configure_logging(args.kind, worker_id)
+    from workers.runtime import logs
+    from workers.runtime.warmup import WARMERS, warm
+
+    if (
+        args.kind in WARMERS
+    ):  # its kernels compiled (or loaded from numba's cache) before it is live
+        seconds = round(warm(args.kind), 2)
+        logs.event(logging.getLogger(__name__), "worker.warm", kind=args.kind, seconds=seconds)
     session = open_session(_settings(args))
     backend = None
     if args.kind == "planning":

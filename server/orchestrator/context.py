@@ -47,6 +47,9 @@ class JobContext:
     timeouts: StageTimeouts
     state: JobState = JobState.QUEUED
     timings: dict[str, float] = field(default_factory=dict)
+    # inside each timed section (`timed`): seconds by part (`spend`), "other" the rest
+    profile: dict[str, dict[str, float]] = field(default_factory=dict)
+    section: str = "outside"  # the timed section running now
     scored: dict[str, Any] = field(default_factory=dict)  # evaluation-only ReachResult fields
     owner: str | None = None  # the job's owner lease (workers.runtime.lease) once it holds the arm
 
@@ -67,15 +70,50 @@ class JobContext:
 
     @contextmanager
     def timed(self, name: str) -> Iterator[None]:
+        """Time section `name` (s, summed over its runs, in `timings`); the `spend` calls
+        inside it split it in `profile[name]`."""
         t0 = time.perf_counter()
+        outer, self.section = self.section, name
         try:
             yield
         finally:
+            self.section = outer
             self.timings[name] = round(self.timings.get(name, 0.0) + time.perf_counter() - t0, 4)
+
+    def spend(self, part: str, seconds: float) -> None:
+        """Add `seconds` to `part` of the running section's profile."""
+        d = self.profile.setdefault(self.section, {})
+        d[part] = round(d.get(part, 0.0) + float(seconds), 4)
+
+    def spend_all(self, prefix: str, timings: dict[str, Any], skip: tuple[str, ...] = ()) -> None:
+        """A worker's own timings (s) into the running section, each named `prefix.key`; the
+        keys in `skip` (counts, or totals of the others) left out."""
+        for k, v in timings.items():
+            if k in skip:
+                continue
+            if isinstance(v, int | float) and np.isfinite(v) and v >= 0:
+                self.spend(f"{prefix}.{k}", float(v))
+
+    def time_profile(self) -> dict[str, dict[str, float]]:
+        """Each timed section's parts and `other` (its time no part accounts for; calls are
+        wall time at the gateway, `worker.*` parts what the worker measured inside them)."""
+        out: dict[str, dict[str, float]] = {}
+        for name, total in self.timings.items():
+            parts = dict(self.profile.get(name, {}))
+            called = sum(v for k, v in parts.items() if k.startswith(("call.", "arm.")))
+            parts["other"] = round(max(0.0, total - called), 4)
+            out[name] = parts
+        return out
 
     async def call(self, kind: str, verb: str, payload: bytes, timeout: float) -> bytes:
         """One pure request to any live worker of `kind`, with failover."""
-        _, data = await self.fleet.call(kind, verb, payload, timeout, on_failover=self.on_failover)
+        t0 = time.perf_counter()
+        try:
+            _, data = await self.fleet.call(
+                kind, verb, payload, timeout, on_failover=self.on_failover
+            )
+        finally:
+            self.spend(f"call.{kind}.{verb}", time.perf_counter() - t0)
         return data
 
 
@@ -90,7 +128,11 @@ class ArmLink:
 
     async def run(self, method: str, *args: object) -> Any:
         fn = getattr(self.proxy, method)
-        return await self.ctx.fleet.run_watched(ARM, self.arm_id, fn, *args)
+        t0 = time.perf_counter()
+        try:
+            return await self.ctx.fleet.run_watched(ARM, self.arm_id, fn, *args)
+        finally:
+            self.ctx.spend(f"arm.{method}", time.perf_counter() - t0)
 
     def close(self) -> None:
         self.proxy.close()

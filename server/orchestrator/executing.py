@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -129,6 +130,7 @@ async def execute(
                     arrays["grid_states"] = np.ascontiguousarray(guard[1].states, np.uint8)
                 payload = pack("execute", body, arrays)
                 ctx.emit("execution", worker=wid, started=True, from_index=offset)
+                t0 = time.perf_counter()
                 try:
                     _, data = await ctx.fleet.call(
                         CONTROL, "execute", payload, _timeout(ctx, len(rest)), worker_id=wid
@@ -137,7 +139,10 @@ async def execute(
                     ctx.on_failover(CONTROL, wid, str(exc))
                     await _halt(ctx, arm)
                     continue
+                finally:
+                    ctx.spend("call.control.execute", time.perf_counter() - t0)
                 _, body, _ = unpack(data)
+                ctx.spend_all("worker.control", body.get("timings") or {})
                 await asyncio.sleep(0.05)  # the last progress frames may trail the reply
                 for w in body.get("waypoints", []):
                     on_progress(w)

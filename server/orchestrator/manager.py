@@ -241,7 +241,11 @@ class JobManager:
             self._tasks.pop(job_id, None)
         if result is None and (ctx.timings or ctx.scored):
             result = ReachResult(
-                reached=False, reason=reason, timings_s=dict(ctx.timings), **ctx.scored
+                reached=False,
+                reason=reason,
+                timings_s=dict(ctx.timings),
+                profile_s=ctx.time_profile(),
+                **ctx.scored,
             )
         for stage, seconds in ctx.timings.items():
             self.metrics.stage.labels(stage).observe(seconds)

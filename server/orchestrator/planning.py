@@ -90,6 +90,7 @@ async def plan_reach(
                         f"no plan: the start is infeasible in the grid ({exc})"
                     ) from None
                 continue
+            ctx.spend_all("worker.planning", plan.timings, skip=("total",))
             cand = cands[plan.goal_index]
             in_range = within_range(plan.waypoints[-1])
             ctx.emit(

@@ -183,6 +183,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
         plan_cost=plan.cost,
         waypoints=ended.waypoints,
         timings_s=dict(ctx.timings),
+        profile_s=ctx.time_profile(),
         **ctx.scored,
     )
 

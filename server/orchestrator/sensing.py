@@ -74,6 +74,7 @@ async def explore(
         acts, rep = decode_viewpoints(
             await ctx.call(PERCEPTION, "viewpoints", payload, ctx.timeouts.viewpoints)
         )
+        ctx.spend_all("worker.perception", rep.timings)
     ctx.emit("viewpoints", count=len(acts), coverage=rep.coverage, next_best=scene.grid is not None)
     with ctx.timed("exploring"):
         safe = SafeMoves(scene.grid, DEFAULT_ARM, ExplorationSettings().mount_z)
@@ -117,6 +118,7 @@ async def reconstruct(ctx: JobContext, scene: Scene) -> None:
             ctx.timeouts.reconstruct,
         )
         scene.cloud, scene.grid, rep = decode_reconstruction(data)
+        ctx.spend_all("worker.perception", rep.timings, skip=("pairs", "reconstruct_s"))
     ctx.emit(
         "reconstruction",
         n_points=rep.n_points,
@@ -136,6 +138,7 @@ async def detect(ctx: JobContext, scene: Scene) -> DetectionReply:
     with ctx.timed("detecting"):
         payload = encode_detect_request(ctx.request.goal, scene.views, scene.cloud, scene.grid)
         rep = decode_detection(await ctx.call(PERCEPTION, "detect", payload, ctx.timeouts.detect))
+        ctx.spend_all("worker.perception", rep.timings)
     ctx.emit(
         "detection",
         found=rep.found,

@@ -94,6 +94,16 @@ def test_reach_in_open_succeeds_and_replays_exactly(stack: Stack, http: httpx.Cl
     assert result["reached"]
     assert min(result["tip_error_m"], result["target_distance_m"]) < 0.02  # sensed, perceived
     assert {"exploring", "reconstructing", "planning", "executing"} <= set(result["timings_s"])
+    # the service's own time profile: each section split into its calls and the rest
+    profile = result["profile_s"]
+    assert set(profile) == set(result["timings_s"])
+    assert profile["exploring"]["arm.actuate"] > 0 and profile["exploring"]["arm.capture"] > 0
+    assert profile["reconstructing"]["call.perception.reconstruct"] > 0
+    assert any(k.startswith("worker.perception.") for k in profile["reconstructing"])
+    assert profile["executing"]["worker.control.arm.actuate"] > 0
+    for name, parts in profile.items():  # the calls and the rest add up to the section
+        calls = sum(v for k, v in parts.items() if k.startswith(("call.", "arm.")))
+        assert calls + parts["other"] >= result["timings_s"][name] - 1e-3, name
     assert sum(e["type"] == "waypoint" for e in events) == result["waypoints"]
     assert sum(e["type"] == "view" for e in events) == result["views"] >= 6
     # a full replay is the same stream

@@ -6,6 +6,7 @@ gone; without one they are served only while nobody holds the arm."""
 from __future__ import annotations
 
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -59,10 +60,12 @@ class ZenohArm:
         self._refused: str | None = None  # why motion is no longer sent (refuse_motion)
         self._moving = 0  # motion calls in flight
         self._lock = threading.Lock()
+        self.seconds: dict[str, float] = {}  # wall time spent in each verb's calls, s
 
     def _call(self, verb: str, payload: bytes, timeout: float = QUERY_TIMEOUT) -> bytes:
         if self._closed:
             raise BackendError("this ZenohArm is closed; create a new one")
+        t0 = time.perf_counter()
         try:
             return self._client.call(verb, payload, timeout=timeout, worker_id=self.arm_id)
         except RemoteError as exc:
@@ -74,6 +77,9 @@ class ZenohArm:
             if isinstance(cls, type) and issubclass(cls, errors.HyReachError):
                 raise cls(msg) from None
             raise BackendError(f"arm {self.arm_id}: {exc}") from None
+        finally:
+            with self._lock:
+                self.seconds[verb] = self.seconds.get(verb, 0.0) + time.perf_counter() - t0
 
     def describe(self) -> BackendInfo:
         return unpack_info(self._call("describe", pack("describe", {})))

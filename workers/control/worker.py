@@ -169,11 +169,16 @@ class ControlService:
                     self._running.pop(req.arm_id, None)
         finally:
             arm.close()
+        total = time.monotonic() - t0
+        timings = {f"arm.{verb}": round(s, 4) for verb, s in arm.seconds.items()}
+        # the rest: the policy, the guard's checks, packing
+        timings["control"] = round(max(0.0, total - sum(arm.seconds.values())), 4)
         reply: dict[str, object] = {
             "reached": result.reached,
             "stopped": result.stopped,
             "steps": result.steps,
             "waypoints": [_summary(w) for w in result.waypoints],
+            "timings": timings,
         }
         if watch is not None and watch.lost:
             reply["aborted"] = f"its owner {req.owner} went away"

@@ -250,7 +250,8 @@ def free_unseen(
     if not views:
         grid.states[grid.states == UNKNOWN] = FREE
         return
-    R = np.stack([v.T_world_cam[:3, :3].T for v in views]).astype(np.float64)
+    # C order whatever the number of views: one compiled specialisation of the kernel
+    R = np.ascontiguousarray(np.stack([v.T_world_cam[:3, :3].T for v in views]), np.float64)
     t = np.stack([-v.T_world_cam[:3, :3].T @ v.T_world_cam[:3, 3] for v in views])
     K = np.stack([v.K for v in views]).astype(np.float64)
     size = np.array([[v.rgb.shape[1], v.rgb.shape[0]] for v in views], dtype=np.float64)

@@ -513,6 +513,7 @@ function showResult(d, time) {
     const table = el("table", { class: "small" });
     for (const [k, v] of rows.filter(([, v]) => v !== "-")) table.append(el("tr", {}, el("th", { textContent: k }), el("td", { textContent: String(v) })));
     box.append(table);
+    if (r.profile_s && Object.keys(r.profile_s).length) box.append(profileTable(r.timings_s, r.profile_s));
   }
   show("result", true);
 }
@@ -523,6 +524,24 @@ const afterPaint = () => new Promise((done) => requestAnimationFrame(() => setTi
 /** A replay's two times (ms since navigation start): `replayFirstPaintMs`, the frame with the
  * timeline, the events and the result on screen; `replayPaintedMs`, the frame after the 3-D
  * view was drawn too. Then the tip views load. */
+/** Where the reach's time went: each section, its total and its parts, largest first. */
+function profileTable(timings, profile) {
+  const details = el("details", { class: "profile" }, el("summary", { textContent: "Where the time went" }));
+  const table = el("table", { class: "small" });
+  table.append(el("tr", {}, el("th", { textContent: "section" }), el("th", { textContent: "s" }), el("th", { textContent: "parts (s)" })));
+  for (const [name, total] of Object.entries(timings).sort((a, b) => b[1] - a[1])) {
+    if (name === "total") continue;
+    const parts = Object.entries(profile[name] ?? {})
+      .filter(([, v]) => v >= 0.05)
+      .sort((a, b) => b[1] - a[1])
+      .map(([k, v]) => `${k} ${fmt(v, 2)}`)
+      .join(", ");
+    table.append(el("tr", {}, el("td", { textContent: name }), el("td", { textContent: fmt(total, 2) }), el("td", { textContent: parts })));
+  }
+  details.append(table);
+  return details;
+}
+
 async function paintedAfterReplay(t0) {
   const mine = generation;
   await afterPaint();

@@ -7,6 +7,7 @@ errors a person sees for a wrong key and a bad field. Screenshots go to $HYREACH
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Iterator
 from itertools import pairwise
 from pathlib import Path
@@ -123,6 +124,13 @@ def test_field_errors_show_next_to_the_field(browser, stack: Stack) -> None:
 
 def test_reach_watch_reload_stop_and_replay(browser, stack: Stack, shots: Path) -> None:
     ctx, page, console = open_page(browser, stack)
+    sockets = []  # every event socket the page opens, through Playwright's proxy
+
+    def proxied(ws) -> None:
+        ws.connect_to_server()
+        sockets.append(ws)
+
+    page.route_web_socket(re.compile(r"/reach/[0-9a-f]{32}/events\?after=\d+$"), proxied)
     sign_in(page, stack)
     page.wait_for_selector("#console:not([hidden])")
     page.screenshot(path=str(shots / "submit.png"))
@@ -130,6 +138,13 @@ def test_reach_watch_reload_stop_and_replay(browser, stack: Stack, shots: Path) 
     wait_js(page, "window.hyreachPage.job !== null", 20)
     job = js(page, "window.hyreachPage.job")
     wait_js(page, "window.hyreachPage.views >= 2", 120)  # tip views drawn as they arrive
+    # the network drops: the page reconnects with ?after= the last event it has
+    seen = js(page, "window.hyreachPage.events.length")
+    sockets[-1].close(code=4000, reason="network drop")
+    wait_js(page, f"window.hyreachPage.events.length > {seen}", 60)
+    assert len(sockets) >= 2
+    after = int(sockets[1].url.rsplit("after=", 1)[1])
+    assert after >= seen, (after, seen)
     full_shot(page, shots / "exploring.png")
     # reload mid-reach: the same events again, none lost or repeated
     before = js(page, "window.hyreachPage.events.map(e => e.seq)")
@@ -169,8 +184,12 @@ def test_reach_watch_reload_stop_and_replay(browser, stack: Stack, shots: Path) 
     with stack_client(stack) as http:
         assert http.get(f"/reach/{second}").json()["state"] == "CANCELLED"
 
-    # the history reopens the first job with its full replay
-    page.click("#h-refresh")
+    # the history, filtered by state, reopens the first job with its full replay
+    page.select_option("#h-state", "CANCELLED")
+    page.wait_for_selector(f'#history tr[data-job="{second}"]')
+    assert page.locator(f'#history tr[data-job="{job}"]').count() == 0
+    page.select_option("#h-state", "")
+    page.wait_for_selector(f'#history tr[data-job="{job}"]')
     page.locator(f'#history tr[data-job="{job}"] button').click()
     wait_js(page, f"window.hyreachPage.job === {job!r} && window.hyreachPage.final !== null", 30)
     assert js(page, "window.hyreachPage.events.map(e => e.seq)") == seqs

@@ -193,3 +193,30 @@ def test_stop_asked_to_wait_answers_once_the_motion_ended() -> None:
         service.reset(pack("reset", {"scene": "open", "seed": 0}))  # the arm is free
     finally:
         backend.close()
+
+
+def test_the_time_profile_splits_each_section_into_its_parts() -> None:
+    """`spend` inside `timed` lands in that section; `other` is what no call accounts for;
+    worker-measured parts (inside a call) do not count twice."""
+    import time as _time
+
+    from server.orchestrator.context import JobContext
+
+    ctx = JobContext.__new__(JobContext)  # only the timing fields are used
+    ctx.timings, ctx.profile, ctx.section = {}, {}, "outside"
+    with ctx.timed("exploring"):
+        ctx.spend("arm.actuate", 0.2)
+        ctx.spend("arm.actuate", 0.1)
+        ctx.spend("worker.perception.score", 0.05)  # inside a call: not added to the calls
+        _time.sleep(0.35)
+    ctx.spend("arm.stop", 1.0)  # outside any section
+    prof = ctx.time_profile()
+    assert set(prof) == {"exploring"}
+    assert prof["exploring"]["arm.actuate"] == pytest.approx(0.3)
+    assert prof["exploring"]["worker.perception.score"] == pytest.approx(0.05)
+    assert prof["exploring"]["other"] == pytest.approx(ctx.timings["exploring"] - 0.3, abs=1e-3)
+    assert ctx.profile["outside"] == {"arm.stop": 1.0}
+    ctx.spend_all("worker.x", {"a": 0.5, "bad": float("nan"), "neg": -1.0, "text": "no"})
+    assert (
+        ctx.profile["outside"]["worker.x.a"] == 0.5 and "worker.x.bad" not in ctx.profile["outside"]
+    )
