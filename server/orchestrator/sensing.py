@@ -118,7 +118,9 @@ async def reconstruct(ctx: JobContext, scene: Scene) -> None:
             ctx.timeouts.reconstruct,
         )
         scene.cloud, scene.grid, rep = decode_reconstruction(data)
-        ctx.spend_all("worker.perception", rep.timings, skip=("pairs", "reconstruct_s"))
+        ctx.spend_all(
+            "worker.perception", rep.timings, skip=("pairs", "pairs_reused", "reconstruct_s")
+        )
     ctx.emit(
         "reconstruction",
         n_points=rep.n_points,

@@ -7,9 +7,12 @@ simulator's depth buffer: an upper bound for ablations, never chosen by default.
 
 from __future__ import annotations
 
+import hashlib
+import threading
 import time
+from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -34,6 +37,40 @@ class Reconstructor(Protocol):
     def reconstruct(self, views: list[CameraView]) -> PointCloud: ...
 
 
+def view_key(view: CameraView) -> bytes:
+    """A digest of what a view's stereo depends on: its image, camera pose and intrinsics."""
+    h = hashlib.blake2b(digest_size=16)
+    for a in (view.rgb, view.T_world_cam, view.K):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.digest()
+
+
+class PairCache:
+    """The depth of stereo pairs already matched, by the two views' digests and the stereo
+    settings, least recently used first out (at most `size` pairs: about 0.3 MB each at
+    320 x 240). A round of new views then matches only the pairs it has not seen; the result is
+    the same as matching again (matching is deterministic). Thread-safe."""
+
+    def __init__(self, size: int = 256) -> None:
+        self.size = size
+        self._pairs: OrderedDict[tuple[bytes, bytes, str], PairDepth] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: tuple[bytes, bytes, str]) -> PairDepth | None:
+        with self._lock:
+            got = self._pairs.get(key)
+            if got is not None:
+                self._pairs.move_to_end(key)
+            return got
+
+    def put(self, key: tuple[bytes, bytes, str], value: PairDepth) -> None:
+        with self._lock:
+            self._pairs[key] = value
+            self._pairs.move_to_end(key)
+            while len(self._pairs) > self.size:
+                self._pairs.popitem(last=False)
+
+
 @dataclass
 class StereoReconstructor:
     """Multi-view stereo with known poses: semi-global matching on each view's best partners
@@ -47,6 +84,7 @@ class StereoReconstructor:
     threads: int = 2
     name: str = "stereo"
     timings: dict[str, float] = field(default_factory=dict)
+    cache: PairCache | None = None  # pairs matched in earlier requests (the worker's)
 
     def reconstruct(self, views: list[CameraView]) -> PointCloud:
         if len(views) < 2:
@@ -59,8 +97,22 @@ class StereoReconstructor:
                 f"{self.settings.min_baseline}-{self.settings.max_baseline} m"
             )
 
+        keys = [view_key(v) for v in views] if self.cache is not None else []
+        tag = repr(self.settings)
+        reused = 0
+
         def one(p: tuple[int, int]) -> PairDepth:
-            return pair_depth(views[p[0]], views[p[1]], p[0], p[1], self.settings)
+            nonlocal reused
+            if self.cache is None:
+                return pair_depth(views[p[0]], views[p[1]], p[0], p[1], self.settings)
+            key = (keys[p[0]], keys[p[1]], tag)
+            got = self.cache.get(key)
+            if got is not None:
+                reused += 1
+                return replace(got, ref=p[0], other=p[1])  # this request's view indices
+            got = pair_depth(views[p[0]], views[p[1]], p[0], p[1], self.settings)
+            self.cache.put(key, got)
+            return got
 
         with ThreadPoolExecutor(max_workers=self.threads) as pool:
             results = list(pool.map(one, pairs))
@@ -80,6 +132,7 @@ class StereoReconstructor:
             "fusion_s": t2 - t1,
             "cleaning_s": t3 - t2,
             "pairs": float(len(pairs)),
+            "pairs_reused": float(reused),
         }
         return cloud
 

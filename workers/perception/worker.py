@@ -32,7 +32,7 @@ from workers.perception.messages import (
     encode_reconstruction,
     encode_viewpoints,
 )
-from workers.perception.reconstructor import StereoReconstructor
+from workers.perception.reconstructor import PairCache, StereoReconstructor
 from workers.perception.sight_messages import (
     SightReply,
     ViewSighting,
@@ -52,6 +52,7 @@ class PerceptionService:
         self.arm = arm
         self.detector = detector or ColourShapeDetector()
         self.close_up = close_up_detector()
+        self.pairs = PairCache()  # a reach's later rounds match only their new pairs
 
     def viewpoints(self, data: bytes) -> bytes:
         t0 = time.perf_counter()
@@ -70,7 +71,7 @@ class PerceptionService:
         req, views, visited = decode_reconstruct_request(data)
         s = req.settings
         t0 = time.perf_counter()
-        recon = StereoReconstructor()
+        recon = StereoReconstructor(cache=self.pairs)
         cloud = recon.reconstruct(views)
         t1 = time.perf_counter()
         gs = GridSettings(

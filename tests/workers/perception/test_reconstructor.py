@@ -63,3 +63,36 @@ def test_the_oracle_is_never_the_default():
         make_reconstructor("oracle")  # only with the simulator's truth, asked for by name
     with pytest.raises(ConfigError, match="unknown reconstructor"):
         make_reconstructor("mast3r")
+
+
+def test_the_pair_cache_reuses_matched_pairs_and_changes_nothing(plane_views):
+    """A second request with more views matches only the pairs it has not seen, and its cloud
+    is the one matching everything again gives; a changed image is never taken for another."""
+    from dataclasses import replace
+
+    from workers.perception.reconstructor import PairCache
+
+    cache = PairCache()
+    first = StereoReconstructor(cache=cache)
+    first.reconstruct(plane_views[:-2])
+    assert first.timings["pairs_reused"] == 0
+    again = StereoReconstructor(cache=cache)
+    cloud = again.reconstruct(plane_views)
+    assert 0 < again.timings["pairs_reused"] < again.timings["pairs"]
+    fresh = StereoReconstructor().reconstruct(plane_views)
+    np.testing.assert_array_equal(cloud.points, fresh.points)
+    np.testing.assert_array_equal(cloud.colors, fresh.colors)
+    # the same poses with other pixels: nothing is reused
+    darker = [replace(v, rgb=(v.rgb // 2).astype(np.uint8)) for v in plane_views]
+    other = StereoReconstructor(cache=cache)
+    other.reconstruct(darker)
+    assert other.timings["pairs_reused"] == 0
+
+
+def test_the_pair_cache_is_bounded(plane_views):
+    from workers.perception.reconstructor import PairCache
+
+    cache = PairCache(size=3)
+    recon = StereoReconstructor(cache=cache)
+    recon.reconstruct(plane_views)
+    assert recon.timings["pairs"] > 3 and len(cache._pairs) == 3
