@@ -30,7 +30,7 @@ def soft_frames(u: Array, arm: ArmDescription, s: Array) -> Array:
     T_base = soft_base_frames(T_flange, arm)
     kappa, phi = pressures_to_cc(u[:, N_JOINTS:], arm.soft)
     local = cc_transform(kappa[:, None], phi[:, None], np.asarray(s)[None, :])
-    return np.einsum("bij,bsjk->bsik", T_base, local)
+    return np.matmul(T_base[:, None], local)  # (B, 1, 4, 4) @ (B, S, 4, 4); einsum is 6x slower
 
 
 def tip_pose(u: Array, arm: ArmDescription) -> Array:

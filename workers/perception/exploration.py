@@ -362,12 +362,17 @@ def next_best_views(
     while len(chosen) < count and pool:
         scores = [
             (1 + visible_unknown(work, T, K, size, roi=roi, weight=weight)) * w
-            if safe.move(here, u) and safe.move(u, home)
-            else 0.0
-            for (u, T, _), w in zip(pool, sight, strict=True)
+            for (_, T, _), w in zip(pool, sight, strict=True)
         ]
-        best = int(np.argmax(scores))
-        if scores[best] == 0:
+        # the best-scoring view whose moves (from here, back home) are clear: the moves are
+        # checked best first, so most are never checked (the same choice as checking all;
+        # ties go to the earlier candidate)
+        order = sorted(range(len(pool)), key=lambda i: -scores[i])
+        best = next(
+            (i for i in order if safe.move(here, pool[i][0]) and safe.move(pool[i][0], home)),
+            None,
+        )
+        if best is None:
             break
         u, T, look = pool.pop(best)
         chosen.append(u)
