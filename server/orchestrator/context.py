@@ -50,6 +50,7 @@ class JobContext:
     # inside each timed section (`timed`): seconds by part (`spend`), "other" the rest
     profile: dict[str, dict[str, float]] = field(default_factory=dict)
     section: str = "outside"  # the timed section running now
+    memo: dict[Any, Any] = field(default_factory=dict)  # what a stage built, for the next one
     scored: dict[str, Any] = field(default_factory=dict)  # evaluation-only ReachResult fields
     owner: str | None = None  # the job's owner lease (workers.runtime.lease) once it holds the arm
 

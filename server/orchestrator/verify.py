@@ -268,11 +268,17 @@ def job_checker(ctx: JobContext, grid: OccupancyGrid, target: Target) -> Feasibi
     the soft segment within tau), the goal object carved as the planner carves it (the tip
     ends on it)."""
     opts = ctx.request.options
+    key = ("job_checker", id(grid), tuple(target.position), target.radius)
+    got = ctx.memo.get(key)
+    if got is not None and got[0] is grid:  # built once per grid and target: its clearance
+        return got[1]  # field takes a second to compute, and each back-off check asks again
     settings = PlannerSettings(method=opts.method, tau=opts.tau)
     carve = [
         (np.asarray(target.position, float), target.radius + settings.carve_margin, target.radius)
     ]
-    return make_checker(grid, DEFAULT_ARM, settings, carve)
+    checker = make_checker(grid, DEFAULT_ARM, settings, carve)
+    ctx.memo[key] = (grid, checker)  # (the grid held, so its id is not reused)
+    return checker
 
 
 def _clear_move(
