@@ -109,6 +109,7 @@ def approach_candidates(
     min_clear: float = 0.06,
     tube: float = 0.02,
     surface: Array | None = None,
+    half_height: float | None = None,
 ) -> list[GoalCandidate]:
     """Up to `count` candidates for a goal object at `target` (3,) m of `radius` m, each the
     tip placed `standoff` metres off the surface, approaching along the inward direction: the
@@ -124,7 +125,10 @@ def approach_candidates(
     from `margin` m beyond the surface (the object's own voxels there may be touched, see
     `CARVE_MARGIN`), through known-free space: unknown voxels block them. Candidates differ by
     more than ~25 degrees; directions from below the object's centre are skipped (the
-    table)."""
+    table). An upright object's `half_height` (m) goes into the candidates
+    (`GoalCandidate.target_half_height`), for the planner's goal region; the rays and the
+    surface here stay on the sphere of `radius` (a horizontal radius understated from a partly
+    seen top face then blocks the rays from above, which sends the reach to look again)."""
     target = np.asarray(target, dtype=float)
     dirs = sphere_directions(n_dirs)  # from the object outwards
     dirs = dirs[dirs[:, 2] > -0.2]
@@ -157,6 +161,7 @@ def approach_candidates(
                 approach=tuple(approach),
                 target=tuple(target),
                 target_radius=float(radius),
+                target_half_height=half_height,
             )
         )
         if len(out) == count:

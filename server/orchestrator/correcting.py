@@ -91,11 +91,12 @@ def correction(
             moved_target = target.model_copy(
                 update={"position": (float(c[0]), float(c[1]), float(c[2])), "surface": surface}
             )
+            hh = target.half_height
             near = approach_candidates(
-                grid, c, target.radius, p_tip, CANDIDATES, standoff=NEAR_STANDOFF
+                grid, c, target.radius, p_tip, CANDIDATES, standoff=NEAR_STANDOFF, half_height=hh
             )
             touch = approach_candidates(
-                grid, c, target.radius, p_tip, CANDIDATES, standoff=TOUCH_STANDOFF
+                grid, c, target.radius, p_tip, CANDIDATES, standoff=TOUCH_STANDOFF, half_height=hh
             )
             if near or touch:
                 again = detection.model_copy(

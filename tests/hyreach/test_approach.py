@@ -150,3 +150,36 @@ def test_a_candidates_approach_cone_keeps_the_goal_in_the_cameras_view():
     cam = DEFAULT_ARM.camera
     half_fov = math.radians(min(cam.hfov_deg, cam.vfov_deg) / 2)
     assert GoalCandidate(position=(0.0, 0.0, 0.0)).angle_tolerance <= half_fov - math.radians(3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1),
+    st.floats(0.01, 0.1), st.floats(0.01, 0.2),
+)  # fmt: skip
+def test_an_objects_extent_ends_on_its_surface(x, y, z, radius, half_height):
+    """`object_extent` along any direction ends on the sphere, or on the upright cylinder."""
+    from hyreach.goals import object_extent
+
+    d = np.array([x, y, z])
+    if np.linalg.norm(d) < 1e-3:
+        return
+    d /= np.linalg.norm(d)
+    assert object_extent(d, radius)[0] == radius
+    p = object_extent(d, radius, half_height)[0] * d
+    on_side = np.isclose(np.hypot(p[0], p[1]), radius) and abs(p[2]) <= half_height + 1e-9
+    on_cap = np.isclose(abs(p[2]), half_height) and np.hypot(p[0], p[1]) <= radius + 1e-9
+    assert on_side or on_cap
+
+
+def test_an_upright_objects_half_height_travels_with_its_candidates():
+    """A 20 cm tall bottle (radius 3 cm), voxelised: its candidates carry its half height (the
+    planner's goal region places goals on its cylinder), and are those of its sphere."""
+    from hyreach.scene.schema import Cylinder
+
+    centre, r, hh = np.array([0.6, 0.0, 0.1]), 0.03, 0.1
+    grid = voxelise([Cylinder(name="bottle", position=tuple(centre), radius=r, length=2 * hh)])
+    cands = approach_candidates(grid, centre, r, standoff=0.01, half_height=hh)
+    sphere = approach_candidates(grid, centre, r, standoff=0.01)
+    assert cands and all(c.target_half_height == hh for c in cands)
+    assert [c.position for c in cands] == [c.position for c in sphere]

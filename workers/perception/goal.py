@@ -42,6 +42,13 @@ def surface_sample(points: Array, n: int = MAX_SURFACE_POINTS) -> Array:
     return kept[:: max(1, int(np.ceil(len(kept) / n)))][:n]
 
 
+def upright_half_height(t: Located) -> float | None:
+    """The located object's half height (m) when it is upright, within what a goal message
+    carries (0, 0.5]; None otherwise."""
+    h = t.half_height
+    return None if h is None or not np.isfinite(h) or h <= 0 else float(min(h, 0.5))
+
+
 def find_goal(
     query: str,
     views: list[CameraView],
@@ -87,6 +94,7 @@ def find_goal(
     surface = surface_sample(best.points)
     # a round goal's sphere fit is its surface; any other shape is met where its points are
     shaped = None if q.spec.shape == "round" else surface
+    half_height = upright_half_height(best)
     near = approach_candidates(
         grid,
         best.position,
@@ -95,6 +103,7 @@ def find_goal(
         candidates,
         standoff=NEAR_STANDOFF,
         surface=shaped,
+        half_height=half_height,
     )
     touch = approach_candidates(
         grid,
@@ -104,6 +113,7 @@ def find_goal(
         candidates,
         standoff=TOUCH_STANDOFF,
         surface=shaped,
+        half_height=half_height,
     )
     timings["candidates_s"] = time.perf_counter() - t2
     target = _target(q.label, best, surface, per_view)
@@ -141,4 +151,5 @@ def _target(label: str, t: Located, surface: Array, per_view: list[list[Detectio
         confirmed=t.confirmed,
         surface=tuple((float(x), float(y), float(z)) for x, y, z in surface),
         bands=tuple(bands),
+        half_height=upright_half_height(t),
     )

@@ -58,7 +58,10 @@ class Located:
     """One object hypothesis: centre `position` (3,) m, `radius` m, `confidence` [0, 1], the
     detections (view, index) that support it, its surface points (N, 3), and whether its centre
     is `confirmed` (seen well enough that more views would not move it much: complete
-    silhouettes from directions 8 degrees or more apart, or surface points from 3+ views)."""
+    silhouettes from directions 8 degrees or more apart, or surface points from 3+ views).
+    An upright object (located by its top face over its support) has its `half_height` m:
+    it is the vertical cylinder of `radius` (horizontal) and that half height; None
+    otherwise (the sphere of `radius`)."""
 
     position: Array
     radius: float
@@ -66,6 +69,7 @@ class Located:
     support: tuple[tuple[int, int], ...]
     points: Array
     confirmed: bool = False
+    half_height: float | None = None
 
 
 def surface_points(
@@ -118,8 +122,9 @@ def _centre(
     seen_from: list[int],
     shape: str,
     radius: float,
-) -> tuple[Array, float, float]:
-    """Centre, radius (horizontal for upright objects) and enclosing radius (m) of an object
+) -> tuple[Array, float, float, float | None]:
+    """Centre, radius (horizontal for upright objects), enclosing radius and half height (m;
+    None unless upright) of an object
     from its visible surface points (N, 3) seen from `seen_from` views, given its silhouette
     `radius` (m, 0 when unknown): a sphere fit for round categories, the top face over its
     support for upright ones (cylinders, boxes), else the visible centroid pushed back along
@@ -133,13 +138,13 @@ def _centre(
     view_dir = np.mean([core.mean(axis=0) - views[i].T_world_cam[:3, 3] for i in seen_from], axis=0)
     view_dir /= np.linalg.norm(view_dir) or 1.0
     if shape == "round" and len(core) >= 10:
-        return round_centre(core, r, view_dir), r, r
+        return round_centre(core, r, view_dir), r, r, None
     if shape in ("cylinder", "box", "disc"):
         up = upright_centre(core, scene_points, r)
         if up is not None:
             centre, r_xy, height = up
-            return centre, r_xy, float(np.hypot(r_xy, 0.5 * height))
-    return core.mean(axis=0) + view_dir * 0.5 * r, r, r
+            return centre, r_xy, float(np.hypot(r_xy, 0.5 * height)), 0.5 * height
+    return core.mean(axis=0) + view_dir * 0.5 * r, r, r, None
 
 
 def locate(
@@ -183,7 +188,9 @@ def locate(
                 np.median((vpts - views[vi].T_world_cam[:3, 3]) @ views[vi].T_world_cam[:3, 2])
             )
             sil = max(sil, silhouette_radius(views[vi], detections[vi][di], depth))
-        centre, radius, size = _centre(pts, cloud.points, views, seen, query.spec.shape, sil)
+        centre, radius, size, half_height = _centre(
+            pts, cloud.points, views, seen, query.spec.shape, sil
+        )
         confirmed = len(seen) >= 3 and len(pts) >= 30
         if query.spec.shape == "round":
             x, r, sil_ok = refine_round(centre, radius, views, detections)
@@ -196,7 +203,7 @@ def locate(
         score = float(np.mean([items[k][3] for k in members]))
         confidence = score * min(1.0, len(seen) / max(3.0, 0.5 * len(views)))
         support = tuple((items[k][0], items[k][1]) for k in members)
-        out.append(Located(centre, radius, confidence, support, pts, confirmed))
+        out.append(Located(centre, radius, confidence, support, pts, confirmed, half_height))
     if not out:
         out = _triangulated(views, detections, lo, hi, query.spec.shape != "elongated")
     if query.spec.shape in COMPACT:  # the masks, occluders allowed for, unless points are many
@@ -205,7 +212,7 @@ def locate(
                 continue
             fit = fit_masks(t.position, t.radius, views, detections, depths, (lo, hi))
             if fit is not None and fit[2] <= MAX_FIT_RMS:
-                out[k] = replace(t, position=fit[0], radius=fit[1])
+                out[k] = replace(t, position=fit[0], radius=fit[1], half_height=None)
     out.sort(key=lambda t: -t.confidence)
     if query.spatial and len(out) > 1:
         out = _spatial_order(out, query.spatial)

@@ -313,6 +313,14 @@ class Target(BaseModel):
         description="the colour bands its detections were found in (workers.perception."
         "detection.vocabulary.BANDS): what the goal looked like, for the close-up views",
     )
+    half_height: float | None = Field(
+        None,
+        gt=0,
+        le=0.5,
+        description="an upright object's half height, m (located by its top face over its "
+        "support): it is the vertical cylinder of `radius` and this half height; None: the "
+        "sphere of `radius`",
+    )
 
 
 class DetectRequest(BaseModel):

@@ -55,3 +55,31 @@ def test_the_runner_up_and_the_margin_are_reported(open_run):
     ]
     assert set(nearest) == {"red apple", "yellow banana"}, nearest
     assert second.surface == ()
+
+
+def _inside_mug_cm(p, centre, radius=0.04, half_height=0.05):
+    """How deep (cm) point `p` lies inside the upright cylinder (<= 0: outside)."""
+    rel = np.asarray(p) - np.asarray(centre)
+    return 100 * min(radius - np.hypot(rel[0], rel[1]), half_height - abs(rel[2]))
+
+
+def test_an_upright_goal_is_a_cylinder_and_no_candidate_is_inside_it(open_run):
+    """The mug (a 4 cm radius, 10 cm tall cylinder) is located by its top face over the
+    table: its half height travels with the target and its candidates, and neither the
+    candidates nor the goal region made from them puts the tip inside the true mug."""
+    from workers.planning.goal_region import region_goals
+
+    run, truth = open_run
+    reply, _ = find_goal("the blue cup", run.views, run.cloud, run.grid)
+    t = reply.target
+    assert t is not None and t.half_height is not None
+    assert abs(t.half_height - 0.05) < 0.015, t.half_height
+    for c in [*reply.candidates, *reply.touch]:
+        assert c.target_half_height == t.half_height
+        assert _inside_mug_cm(c.position, truth["blue mug"]) < 1.0
+    extra, _ = region_goals(list(reply.candidates))
+    assert extra
+    deepest = max(_inside_mug_cm(g.position, truth["blue mug"]) for g in extra)
+    assert deepest < 0.8, deepest  # on the sphere of its horizontal radius: 1.2 cm inside
+    above = [g for g in extra if g.approach[2] < -0.9]
+    assert above and all(g.position[2] > truth["blue mug"][2] + 0.05 for g in above)

@@ -33,3 +33,30 @@ def test_region_goals_keep_the_stand_off_and_skip_the_candidates_directions():
 def test_candidates_without_an_object_give_no_region():
     bare = GoalCandidate(position=(0.6, 0.0, 0.2), approach=(1.0, 0.0, 0.0))
     assert region_goals([bare]) == ([], [])
+
+
+def test_an_upright_objects_region_goals_keep_the_stand_off_from_its_cylinder():
+    """A mug (horizontal radius 3.5 cm, half height 5 cm): from above the goal is over its
+    top face, not on the sphere of its horizontal radius (1.5 cm inside the mug); every goal
+    keeps the candidate's stand-off from the cylinder along its own ray."""
+    from hyreach.goals import object_extent
+
+    r, hh, standoff = 0.035, 0.05, 0.01
+    side = np.array([-1.0, 0.0, 0.0])
+    cand = GoalCandidate(
+        position=tuple(np.asarray(C) + (r + standoff) * side),
+        approach=tuple(-side),
+        target=C,
+        target_radius=r,
+        target_half_height=hh,
+    )
+    goals, _ = region_goals([cand])
+    assert goals
+    for g in goals:
+        out = np.asarray(g.position) - np.asarray(C)
+        d = out / np.linalg.norm(out)
+        assert abs(np.linalg.norm(out) - (object_extent(d, r, hh)[0] + standoff)) < 1e-9
+        depth = min(r - np.hypot(out[0], out[1]), hh - abs(out[2]))
+        assert depth < 0  # outside the cylinder
+    top = max(goals, key=lambda g: -g.approach[2])
+    assert top.position[2] - C[2] >= hh + standoff * 0.9 * -top.approach[2]
