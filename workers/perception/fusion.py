@@ -36,22 +36,27 @@ def fuse_pairs(
     return mean.astype(np.float32), n
 
 
+def _dense(m: NDArray[np.floating]) -> Array:
+    """`m` as a C-contiguous float64 array: numpy multiplies (N, 3) by a strided 3 x 3 (a
+    slice of a 4 x 4 pose, a transpose) without BLAS, 5-20 times slower."""
+    return np.ascontiguousarray(m, dtype=np.float64)
+
+
 def backproject(view: CameraView, depth: Array) -> Array:
     """World points (H, W, 3) m of a depth map (H, W) along the view's optical axis."""
     h, w = depth.shape
     u, v = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
-    rays = np.stack([u, v, np.ones_like(u)], axis=-1) @ np.linalg.inv(view.K).T
+    rays = np.stack([u, v, np.ones_like(u)], axis=-1) @ _dense(np.linalg.inv(view.K).T)
     cam = rays * depth[..., None]
-    return cam @ view.T_world_cam[:3, :3].T + view.T_world_cam[:3, 3]
+    return cam @ _dense(view.T_world_cam[:3, :3].T) + view.T_world_cam[:3, 3]
 
 
 def project(view: CameraView, points: Array) -> tuple[Array, Array, Array]:
     """Pixel columns, rows and depths (N,) of world points (N, 3) in a view."""
-    R, t = view.T_world_cam[:3, :3], view.T_world_cam[:3, 3]
-    cam = (points - t) @ R
-    z = cam[:, 2]
+    cam = (points - view.T_world_cam[:3, 3]) @ _dense(view.T_world_cam[:3, :3])
+    z = np.ascontiguousarray(cam[:, 2])
     with np.errstate(divide="ignore", invalid="ignore"):
-        uv = cam @ view.K.T
+        uv = cam @ _dense(view.K.T)
         return uv[:, 0] / z, uv[:, 1] / z, z
 
 
