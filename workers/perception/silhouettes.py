@@ -53,8 +53,8 @@ def silhouette_ray(view: CameraView, det: Detection2D) -> SilhouetteRay | None:
 
 def ray_distance(x: Array, ray: SilhouetteRay) -> float:
     """Distance (m) from point x (3,) to the ray's line."""
-    v = np.asarray(x, float) - ray.origin
-    return float(np.linalg.norm(v - (v @ ray.direction) * ray.direction))
+    d = ray.direction
+    return float(np.linalg.norm((np.eye(3) - np.outer(d, d)) @ (x - ray.origin)))
 
 
 def closest_point(rays: list[SilhouetteRay], weights: list[float]) -> Array:
@@ -77,30 +77,13 @@ def _joint_fit(rays: list[SilhouetteRay], x0: Array, r0: float) -> tuple[Array, 
     silhouette's: least squares over lateral ray distances and radius residuals (m, the latter
     weighted by `SIZE_WEIGHT`)."""
 
-    origins = np.array([ray.origin for ray in rays])  # (k, 3)
-    dirs = np.array([ray.direction for ray in rays])
-    sines = np.sin([ray.alpha for ray in rays])
+    def residuals(p: Array) -> Array:
+        c, r = p[:3], p[3]
+        lateral = [ray_distance(c, ray) for ray in rays]
+        size = [SIZE_WEIGHT * (_radius_at(c, ray) - r) for ray in rays]
+        return np.array(lateral + size)
 
-    def residuals(p: Array) -> Array:  # the rays at once: called a few hundred times a fit
-        v = p[:3] - origins
-        lateral = np.linalg.norm(v - np.sum(v * dirs, axis=1, keepdims=True) * dirs, axis=1)
-        size = SIZE_WEIGHT * (np.linalg.norm(v, axis=1) * sines - p[3])
-        return np.concatenate([lateral, size])
-
-    def jacobian(p: Array) -> Array:  # (2k, 4): d lateral / dc = w / |w|, d size / dc ~ v / |v|
-        v = p[:3] - origins
-        w = v - np.sum(v * dirs, axis=1, keepdims=True) * dirs
-        nw = np.linalg.norm(w, axis=1, keepdims=True)
-        nv = np.linalg.norm(v, axis=1, keepdims=True)
-        J = np.zeros((2 * len(origins), 4))
-        J[: len(origins), :3] = np.divide(w, nw, out=np.zeros_like(w), where=nw > 0)
-        J[len(origins) :, :3] = (
-            SIZE_WEIGHT * sines[:, None] * np.divide(v, nv, out=np.zeros_like(v), where=nv > 0)
-        )
-        J[len(origins) :, 3] = -SIZE_WEIGHT
-        return J
-
-    sol = least_squares(residuals, np.r_[x0, r0], jac=jacobian, method="lm", max_nfev=200)
+    sol = least_squares(residuals, np.r_[x0, r0], method="lm", max_nfev=200)
     return np.asarray(sol.x[:3], dtype=float), float(sol.x[3])
 
 
