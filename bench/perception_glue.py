@@ -1,19 +1,17 @@
 """Perception's glue against its previous form, in one run (issue 20): the multi-view fusion
-(`workers.perception.fusion.fuse_views`) and the goal's location (`localise.locate`) on the views
-one in-process perception run captured.
+(`workers.perception.fusion.fuse_views`) on the views one in-process perception run captured,
+and the goal's location (`localise.locate`) on them for reference.
 
     python -m bench.perception_glue [--scene clutter] [--seed 1001] [--goal "green pear"]
         [--repeats 5] [--no-write]
 
-Peers, each the same code with one change undone:
-- fusion: projections multiply by the pose and intrinsics as strided slices and transposes,
-  which numpy multiplies without BLAS (`fusion._dense` as the identity: the form before
-  session 15);
-- location: the silhouette sphere fits take finite-difference Jacobians (scipy's "2-point")
-  instead of the analytic one.
-Both forms run on the same inputs, alternately; medians of `--repeats` runs and their ratio.
-The outputs are compared too (the fused clouds must be identical; the located centres within
-0.1 mm).
+The peer is the same code with one change undone: projections multiply by the pose and
+intrinsics as strided slices and transposes, which numpy multiplies without BLAS
+(`fusion._dense` as the identity: the form before session 15). Both forms run on the same
+inputs; medians of `--repeats` runs and their ratio; the fused clouds are compared (identical).
+`locate` is timed as it is (its silhouette fits' finite-difference Jacobians are most of it: an
+analytic one halved it but moved holes centres by up to 1 mm, which changed two holes reaches;
+docs/RESULTS.md, session 15).
 """
 
 from __future__ import annotations
@@ -50,24 +48,6 @@ def strided_fusion() -> Iterator[None]:
         yield
     finally:
         setattr(fusion, "_dense", keep)  # noqa: B010
-
-
-@contextmanager
-def numeric_jacobian() -> Iterator[None]:
-    """The silhouette fits as they were: finite-difference Jacobians."""
-    from workers.perception import silhouettes
-
-    real = silhouettes.least_squares
-
-    def two_point(*args: Any, **kwargs: Any) -> Any:
-        kwargs["jac"] = "2-point"
-        return real(*args, **kwargs)
-
-    silhouettes.least_squares = two_point
-    try:
-        yield
-    finally:
-        silhouettes.least_squares = real
 
 
 def main() -> None:
@@ -112,22 +92,14 @@ def main() -> None:
     new_f, cloud_new = _median_s(fuse, args.repeats)
     with strided_fusion():
         old_f, cloud_old = _median_s(fuse, args.repeats)
-    new_l, loc_new = _median_s(find, args.repeats)
-    with numeric_jacobian():
-        old_l, loc_old = _median_s(find, args.repeats)
-    if len(loc_new) != len(loc_old):
-        raise SystemExit(f"the two forms located {len(loc_new)} and {len(loc_old)} objects")
-    same_cloud = bool(np.array_equal(cloud_new.points, cloud_old.points))
-    moved = max(
-        (
-            float(np.linalg.norm(a.position - b.position))
-            for a, b in zip(loc_new, loc_old, strict=True)
-        ),
-        default=0.0,
+    loc_s, located = _median_s(find, args.repeats)
+    same_cloud = bool(
+        np.array_equal(cloud_new.points, cloud_old.points)
+        and np.array_equal(cloud_new.colors, cloud_old.colors)
+        and np.array_equal(cloud_new.confidence, cloud_old.confidence)
     )
     rows = [
         ("fuse_views", old_f, new_f, f"clouds identical: {same_cloud} ({len(cloud_new)} points)"),
-        ("locate", old_l, new_l, f"centres moved at most {moved * 1e6:.0f} um"),
     ]
     body = [
         "## Perception glue against its previous form (issue 20)",
@@ -142,6 +114,10 @@ def main() -> None:
         "| --- | --- | --- | --- | --- |",
     ]
     body += [f"| {n} | {o:.3f} | {w:.3f} | {o / w:.1f}x | {note} |" for n, o, w, note in rows]
+    body += [
+        "",
+        f"`locate` on the same views, as it is: median {loc_s:.2f} s ({len(located)} found).",
+    ]
     text = "\n".join(body) + "\n"
     print(text)
     if not args.no_write:

@@ -1,13 +1,11 @@
-"""The perception-glue benchmark's peers are the same computations in their previous form: the
-strided projection gives the same pixels, the finite-difference fit the same sphere, and each
-context restores the current form when it ends."""
+"""The perception-glue benchmark's peer is the same computation in its previous form: the
+strided projection gives the same pixels, and the context restores the current form."""
 
 import numpy as np
 
-from bench.perception_glue import numeric_jacobian, strided_fusion
+from bench.perception_glue import strided_fusion
 from hyreach.state import CameraView
-from workers.perception import fusion, silhouettes
-from workers.perception.silhouettes import SilhouetteRay, _joint_fit
+from workers.perception import fusion
 
 
 def _view() -> CameraView:
@@ -31,20 +29,3 @@ def test_the_strided_projection_is_the_same_projection():
     assert fusion._dense(view.K.T).flags.c_contiguous  # restored
     for a, b in zip(now, then, strict=True):
         assert np.allclose(a, b, rtol=0, atol=1e-9)
-
-
-def test_the_finite_difference_fit_finds_the_same_sphere():
-    centre, radius = np.array([0.6, 0.1, 0.2]), 0.035
-    rays = []
-    for origin in ([0.3, 0.0, 0.4], [0.35, 0.2, 0.35], [0.3, -0.1, 0.25]):
-        o = np.asarray(origin)
-        d = (centre - o) / np.linalg.norm(centre - o)
-        alpha = float(np.arcsin(radius / np.linalg.norm(centre - o)))
-        rays.append(SilhouetteRay(o, d, alpha, 1000.0))
-    x0, r0 = centre + 0.02, 0.03
-    now = _joint_fit(rays, x0, r0)
-    with numeric_jacobian():
-        then = _joint_fit(rays, x0, r0)
-    assert silhouettes.least_squares.__name__ == "least_squares"  # restored
-    assert np.linalg.norm(now[0] - centre) < 1e-6 and abs(now[1] - radius) < 1e-6
-    assert np.linalg.norm(now[0] - then[0]) < 1e-6 and abs(now[1] - then[1]) < 1e-6
