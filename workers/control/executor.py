@@ -23,6 +23,8 @@ Grid guard (with a `MotionGuard`, as the service runs it): every move the closed
 commands off the planned configurations (the network's commands, the refinement's corrections,
 the guarded approach's jog) is checked in perception's grid with the planner's checker before
 it is sent; one that is not clear is refused, the previous command held, and that loop ends.
+The soft segment is judged where the tip pose sensor puts it: displaced from its model by the
+sensed tip's offset from the model's tip at the configuration the arm is at.
 
 Self-collision: planned configurations that make the arm collide with itself are refused
 before anything moves (`run` raises `SelfCollisionError` naming the waypoint and the colliding
@@ -42,6 +44,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from hyreach.arm_description import DEFAULT_ARM, ArmDescription
+from hyreach.backbone import tip_pose
 from hyreach.errors import SelfCollisionError
 from hyreach.se3 import Array, axis_angle_to_matrix, rotation_angle
 from hyreach.self_collision import SelfCollision
@@ -166,12 +169,17 @@ class Executor:
         )
         self._stop = threading.Event()
 
-    def guarded(self, cmd: SafeCommand, u_prev: Array) -> SafeCommand:
+    def guarded(self, cmd: SafeCommand, u_prev: Array, T_cur: Array | None = None) -> SafeCommand:
         """`cmd` when there is no guard or its move from `u_prev` (9,) is clear in the grid
-        (`MotionGuard`); else the previous command held, refused with the reason."""
+        (`MotionGuard`); else the previous command held, refused with the reason. With the
+        sensed tip pose `T_cur` (4, 4) at `u_prev`, the soft segment is judged displaced by the
+        sensed tip's offset from the model's (`MotionGuard.clear`)."""
         if self.guard is None or cmd.rejected or cmd.refused:
             return cmd
-        if self.guard.clear(u_prev, cmd.applied):
+        shift = None
+        if T_cur is not None:
+            shift = T_cur[:3, 3] - tip_pose(np.asarray(u_prev, float)[None], self.model)[0, :3, 3]
+        if self.guard.clear(u_prev, cmd.applied, shift):
             return cmd
         return replace(
             cmd,
@@ -179,17 +187,20 @@ class Executor:
             refused="the move is not clear in perception's grid",
         )
 
-    def guarded_toward(self, u_to: object, u_prev: Array, filt: SafetyFilter) -> SafeCommand:
+    def guarded_toward(
+        self, u_to: object, u_prev: Array, filt: SafetyFilter, T_cur: Array | None = None
+    ) -> SafeCommand:
         """The move from `u_prev` (9,) towards the actuations `u_to` (9,) through `filt` and
-        the grid guard (`guarded`); when the guard refuses the whole move, the same move at
-        `BACKTRACK` shares of its length, the first that is clear (a correction near the goal
-        often only overshoots what the grid leaves clear). The last refusal when none is."""
-        cmd = self.guarded(filt(u_to, u_prev), u_prev)
+        the grid guard (`guarded`, with the sensed tip pose `T_cur` at `u_prev`); when the
+        guard refuses the whole move, the same move at `BACKTRACK` shares of its length, the
+        first that is clear (a correction near the goal often only overshoots what the grid
+        leaves clear). The last refusal when none is."""
+        cmd = self.guarded(filt(u_to, u_prev), u_prev, T_cur)
         if not cmd.refused or self.guard is None or u_to is None:
             return cmd
         target = np.asarray(u_to, float)
         for share in BACKTRACK:
-            shorter = self.guarded(filt(u_prev + share * (target - u_prev), u_prev), u_prev)
+            shorter = self.guarded(filt(u_prev + share * (target - u_prev), u_prev), u_prev, T_cur)
             if not shorter.refused:
                 return shorter
         return cmd
@@ -295,7 +306,7 @@ class Executor:
                 last = self.filter(best[1], u_prev)  # last step: go back to the best seen
             else:
                 last = self._command(T_cur, ask.T, u_prev)
-            last = self.guarded(last, u_prev)
+            last = self.guarded(last, u_prev, T_cur)
             u_prev, T_cur = self.apply(res, last, res.position_error_m)
         return res, u_prev, T_cur
 
@@ -382,7 +393,7 @@ class Executor:
                 step: object = np.clip(u_new, u_plan - REFINE_REGION, u_plan + REFINE_REGION)
             except (RuntimeError, ValueError, FloatingPointError, np.linalg.LinAlgError):
                 step = None
-            cmd = self.guarded_toward(step, u_prev, self.plan_filter)
+            cmd = self.guarded_toward(step, u_prev, self.plan_filter, T_cur)
             u_prev, T_cur = self.apply(res, cmd, res.position_error_m)
             if cmd.refused:
                 break  # the correction would leave what the grid says is clear: hold here

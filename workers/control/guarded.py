@@ -101,7 +101,7 @@ def guarded_approach(
         T_ask[:3, 3] = p0 + asked * a + _lateral(T_goal[:3, 3] - p0, a)
         step = jog(ex.model, u_prev, T_ask[:3, 3] - T_cur[:3, 3], u0 - REGION, u0 + REGION)
         before, u_before = T_cur[:3, 3].copy(), u_prev
-        cmd = ex.guarded_toward(step, u_prev, ex.plan_filter)
+        cmd = ex.guarded_toward(step, u_prev, ex.plan_filter, T_cur)
         u_prev, T_cur = ex.apply(
             res, cmd, float(np.linalg.norm(T_goal[:3, 3] - before)), "approach "
         )

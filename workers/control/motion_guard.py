@@ -6,8 +6,12 @@ configurations: the learned controller's corrections and the rigid joints' jog. 
 move is checked before it is sent, with the planner's own checker on the same grid: the rigid
 links strictly clear, the soft segment within tau, the goal object carved as the planner carves
 it (the tip is meant to reach it). A move that is not clear is not sent; the closed loop holds
-where it is. (Measured on the development split: a refinement that drifted 0.15 rad per joint
-from the planned end drove a rigid link into the crate, 16 rigid contacts, the tip 21 cm off.)
+where it is. The closed loop knows where the tip is (the pose sensor) and so how far the real
+segment sits from its model there; its moves are judged with the segment displaced by that
+(`MotionGuard.clear`'s `shift`): a segment that sags 1.8 cm below a model brushing leaves is
+not in the leaves, and correcting the sag brings it back to the planned, certified shape.
+(Measured on the development split: a refinement that drifted 0.15 rad per joint from the
+planned end drove a rigid link into the crate, 16 rigid contacts, the tip 21 cm off.)
 
 `GuardSpec` is the part of the control worker's `execute` message that carries it (the grid's
 states travel as the array `grid_states`); the orchestrator builds it, the worker reads it.
@@ -72,9 +76,16 @@ class MotionGuard:
         )
         return cls(make_checker(grid, arm, settings, carve))
 
-    def clear(self, u_from: Array, u_to: Array) -> bool:
-        """Whether the straight move from actuations `u_from` to `u_to` (9,) is feasible."""
-        ok, _ = self.checker.edges(
-            np.asarray(u_from, float)[None], np.asarray(u_to, float)[None], np.array([EDGE_SAMPLES])
-        )
-        return bool(ok[0])
+    def clear(self, u_from: Array, u_to: Array, shift: Array | None = None) -> bool:
+        """Whether the straight move from actuations `u_from` to `u_to` (9,) is feasible. With
+        `shift` (3,) m, the sensed tip less the model's tip at `u_from` (world frame), the soft
+        segment is judged where that puts it (`FeasibilityChecker.check_displaced`) at
+        `EDGE_SAMPLES` + 1 configurations along the move, both ends included; the rigid links
+        and self-collision as without it. Without, the model's move is checked (certified
+        edges)."""
+        a, b = np.asarray(u_from, float), np.asarray(u_to, float)
+        if shift is None:
+            ok, _ = self.checker.edges(a[None], b[None], np.array([EDGE_SAMPLES]))
+            return bool(ok[0])
+        t = np.linspace(0.0, 1.0, EDGE_SAMPLES + 1)[:, None]
+        return bool(self.checker.check_displaced(a + t * (b - a), shift).feasible.all())

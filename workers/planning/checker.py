@@ -34,12 +34,19 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from hyreach.arm_description import N_ACTUATIONS, ArmDescription
-from hyreach.backbone import rigid_polyline
+from hyreach.backbone import rigid_polyline, soft_frames
 from hyreach.errors import LimitError
 from hyreach.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, UnknownPolicy
 from hyreach.se3 import Array
 from hyreach.self_collision import SelfCollision
-from workers.planning.kernels import MODE_POINTS, MODE_TIP, MODE_TUBE, check_batch, check_edges
+from workers.planning.kernels import (
+    MODE_POINTS,
+    MODE_TIP,
+    MODE_TUBE,
+    check_batch,
+    check_edges,
+    field_at,
+)
 
 CheckMode = Literal["tube", "points", "tip"]
 _MODES = {"tube": MODE_TUBE, "points": MODE_POINTS, "tip": MODE_TIP}
@@ -467,6 +474,49 @@ class FeasibilityChecker:
         """Feasibility of configurations u (B, 9), with the exact counts; `margin` False checks
         the needs without the motion margin (what a certified edge guarantees all along it)."""
         rigid, soft, pen, hit = self._run(u, -1, margin)
+        return CheckResult(
+            rigid_hits=rigid,
+            soft_hits=soft,
+            soft_inside=pen,
+            self_collides=hit > 0,
+            feasible=self._verdict(rigid, soft, pen, hit),
+        )
+
+    def check_displaced(self, u: Array, shift: Array) -> CheckResult:
+        """`check` of configurations u (B, 9) with the soft segment where a tip sensor puts it:
+        the soft sample at arc length s displaced by (s / L) `shift` (3,) m, world frame, from
+        the model's arc (nothing at its base, where the rigid kinematics are exact; all of
+        `shift` at the tip). The rigid links and the self-collision are checked as `check`
+        does (the model's soft arc for the latter). For a closed-loop correction, `shift` is the
+        sensed tip less the model's tip at the configuration the arm is at: the segment sags or
+        deflects from its model by what its tip shows (gravity on a segment held sideways moves
+        its tip 1-2 cm), and the correction is judged where the segment will be, not where the
+        model would put it."""
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        shift = np.asarray(shift, dtype=float).reshape(3)
+        rigid, _, _, hit = self._run(u, -1)
+        n = self.arm.backbone.n_soft
+        s: Array = np.arange(1, n + 1, dtype=np.float64) * self._soft_ds  # the kernel's samples
+        pts = soft_frames(u, self.arm, s)[:, :, :3, 3] + (s / s[-1])[None, :, None] * shift
+        if self.mode == "tip":
+            pts = pts[:, -1:]
+        flat = np.ascontiguousarray(pts.reshape(-1, 3), dtype=np.float64)
+        read = np.empty(len(flat))
+        field_at(
+            self._soft_clearance_flat,
+            self._padded_shape,
+            self._padded_origin,
+            1.0 / self.grid.voxel,
+            flat,
+            float(self._outside),
+            self.mode == "points",
+            read,
+        )
+        c = read.reshape(len(u), -1)
+        soft = (c < self._soft_need).sum(axis=1).astype(np.int32)
+        pen = np.zeros(len(u), np.int32)
+        if self.mode != "points":
+            pen = (c < self._pen_need).sum(axis=1).astype(np.int32)
         return CheckResult(
             rigid_hits=rigid,
             soft_hits=soft,

@@ -107,6 +107,19 @@ def _lookup(flat, shape, origin, inv_voxel, x, y, z, outside):
     return float(flat[(i * shape[1] + j) * shape[2] + k])
 
 
+@njit(cache=True, fastmath=False)
+def field_at(flat, shape, origin, inv_voxel, pts, outside, lookup, out):
+    """The padded field (see `_interp`) at points pts (N, 3) into out (N,): trilinear as the
+    soft samples read it, or with `lookup` the value of the voxel holding each point (MODE_POINTS
+    reads it so)."""
+    for n in range(pts.shape[0]):
+        x, y, z = pts[n, 0], pts[n, 1], pts[n, 2]
+        if lookup:
+            out[n] = _lookup(flat, shape, origin, inv_voxel, x, y, z, outside)
+        else:
+            out[n] = _interp(flat, shape, origin, inv_voxel, x, y, z, outside)
+
+
 # Without numba's reference counting: this function allocates nothing, and counting the
 # references of its array arguments at every call costs more than the whole tip-only check.
 @njit(cache=True, fastmath=False, _nrt=False)  # type: ignore[call-overload]

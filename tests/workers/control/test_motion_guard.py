@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hyreach import DEFAULT_ARM
-from hyreach.backbone import rigid_polyline
+from hyreach.backbone import rigid_polyline, tip_pose
 from hyreach.scene.schema import Box
 from hyreach.wire import WireError, pack
 from sim_backend.ground_truth_grid import voxelise
@@ -86,3 +86,45 @@ def test_a_refused_move_is_tried_shorter_before_it_is_given_up(arm):
     assert not cmd.refused
     np.testing.assert_allclose(cmd.applied, HOME + 0.25 * (far - HOME))
     assert ex.guarded_toward(HOME + np.r_[2.0, np.zeros(8)], HOME, ex.plan_filter).refused
+
+
+def _tip_and_side() -> tuple[np.ndarray, np.ndarray]:
+    """The model's tip (3,) at HOME and a unit direction (3,) across the tip's tangent."""
+    T = tip_pose(HOME[None], DEFAULT_ARM)[0]
+    side = np.cross(T[:3, 2], [0.0, 0.0, 1.0])
+    return T[:3, 3], side / np.linalg.norm(side)
+
+
+def _guard_with(*boxes: Box) -> MotionGuard:
+    grid = voxelise([TABLE, *boxes])
+    spec = GuardSpec(origin=tuple(grid.origin), voxel=grid.voxel, tau=6)
+    return MotionGuard.build(spec, grid.states, DEFAULT_ARM)
+
+
+def test_the_soft_segment_is_judged_where_the_tip_sensor_puts_it():
+    """A block 5 cm beside the model's tip: holding HOME is clear for the model, but not for a
+    segment whose sensed tip sits 4.5 cm towards the block. A block on the model's tip: holding
+    is refused for the model (the segment would be inside it), and clear for a segment the
+    sensor shows 6 cm away from it. No shift is the model's verdict."""
+    tip, side = _tip_and_side()
+    beside = _guard_with(Box(name="b", position=tuple(tip + 0.07 * side), size=(0.04,) * 3))
+    assert beside.clear(HOME, HOME)
+    assert beside.clear(HOME, HOME, np.zeros(3))
+    assert not beside.clear(HOME, HOME, 0.045 * side)
+    on = _guard_with(Box(name="b", position=tuple(tip), size=(0.04,) * 3))
+    assert not on.clear(HOME, HOME)
+    assert on.clear(HOME, HOME, -0.06 * side)
+
+
+def test_the_executor_measures_the_shift_from_the_sensed_tip(arm):
+    """`Executor.guarded` with the sensed tip pose: the model's own tip is no shift (the model's
+    verdict); a tip sensed 4.5 cm towards a block beside it refuses holding still."""
+    tip, side = _tip_and_side()
+    guard = _guard_with(Box(name="b", position=tuple(tip + 0.07 * side), size=(0.04,) * 3))
+    ex = Executor(arm, Pose2ActPolicy.load(), guard=guard)
+    hold = SafeCommand(HOME.copy(), False, np.zeros(9, bool), np.zeros(9, bool))
+    T = tip_pose(HOME[None], DEFAULT_ARM)[0]
+    assert ex.guarded(hold, HOME, T) is hold
+    T_off = T.copy()
+    T_off[:3, 3] += 0.045 * side
+    assert ex.guarded(hold, HOME, T_off).refused

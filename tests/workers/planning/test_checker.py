@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hyreach import DEFAULT_ARM, LimitError, backbone_points, tip_pose
@@ -267,3 +267,46 @@ def test_carving_frees_the_goal_but_not_a_board_near_it():
     freed2 = np.zeros(grid.shape, bool)
     freed2[tuple(sel2.T)] = True
     assert (freed2 & board).any()
+
+
+@pytest.mark.parametrize(
+    "options", [{}, {"mode": "points"}, {"mode": "tip"}, {"rigid_only": True}], ids=str
+)
+def test_a_displaced_check_without_a_shift_is_the_model_check(scene_grids, options):
+    """`check_displaced` reads the soft samples in Python; with no shift its counts and verdict
+    are the compiled check's, in every mode."""
+    _, grid = scene_grids["clutter"]
+    checker = FeasibilityChecker(grid, DEFAULT_ARM, motion_margin=0.004, **options)
+    u = _random_configs(600, 21)
+    exact, shifted = checker.check(u), checker.check_displaced(u, np.zeros(3))
+    np.testing.assert_array_equal(shifted.soft_hits, exact.soft_hits)
+    np.testing.assert_array_equal(shifted.soft_inside, exact.soft_inside)
+    np.testing.assert_array_equal(shifted.rigid_hits, exact.rigid_hits)
+    np.testing.assert_array_equal(shifted.feasible, exact.feasible)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(-0.05, 0.05), st.floats(-0.05, 0.05), st.floats(-0.05, 0.05))
+@example(0.0, 0.0, 0.06)  # the tip sample in the voxel
+@example(0.0, 0.0, 0.0)  # the model's tip, 6 cm below it
+def test_a_shift_moves_the_tip_sample_and_not_the_base(dx, dy, dz):
+    """The displacement grows from nothing at the segment's base to the whole shift at its tip:
+    in a grid free but for one voxel, only a shift that brings the tip sample into that voxel's
+    reach makes it touch, and the rigid links never see it."""
+    u = np.asarray(HOME, float)[None]
+    shift = np.array([dx, dy, dz])
+    tip = tip_pose(u, DEFAULT_ARM)[0, :3, 3]
+    grid = OccupancyGrid.empty(tip - 0.6, tip + 0.6, 0.01, FREE)
+    idx, _ = grid.index(tip + np.array([0.0, 0.0, 0.06]))
+    grid.states[tuple(idx)] = OCCUPIED
+    checker = FeasibilityChecker(grid, DEFAULT_ARM, mode="tip")
+    res = checker.check_displaced(u, shift)
+    assert res.rigid_hits[0] == 0
+    near = checker.soft_clearance((tip + shift)[None])[0] < 0.005
+    far = checker.soft_clearance((tip + shift)[None])[0] > DEFAULT_ARM.soft.radius + 0.02
+    if near:
+        assert res.soft_hits[0] == 1 and not res.feasible[0]
+    if far:
+        assert res.soft_hits[0] == 0 and res.feasible[0]
+    if shift @ shift == 0.0 or shift[2] == 0.06:
+        assert near or far  # the examples decide
