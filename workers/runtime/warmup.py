@@ -59,6 +59,19 @@ def warm_planning() -> None:
     decode_reply(PlanningService().plan(encode_request(grid, _home(), cands, settings)))
 
 
+def warm_guard() -> None:
+    """The control worker's grid guard: a move checked as the model has it (certified edges)
+    and with the soft segment displaced by a sensed offset (`MotionGuard.clear`)."""
+    from workers.control.motion_guard import GuardSpec, MotionGuard
+
+    grid = _grid()
+    spec = GuardSpec(origin=tuple(grid.origin), voxel=grid.voxel)
+    guard = MotionGuard.build(spec, grid.states, DEFAULT_ARM)
+    u = _home()
+    guard.clear(u, u + 0.01)
+    guard.clear(u, u + 0.01, np.array([0.0, 0.0, -0.01]))
+
+
 def warm_perception() -> None:
     """The occupancy grid builder (ray carving, the arm's body along its visited path) on one
     synthetic view of a plane of points."""
@@ -81,7 +94,7 @@ def warm_perception() -> None:
 WARMERS: dict[str, tuple[Callable[[], None], ...]] = {
     "planning": (warm_self_collision, warm_planning),
     "perception": (warm_self_collision, warm_perception),
-    "control": (warm_self_collision,),
+    "control": (warm_self_collision, warm_guard),
     "gateway": (warm_self_collision,),
 }
 

@@ -40,6 +40,7 @@ ENTRIES = [  # the kernels Python code calls (the others compile inside these)
     "hyreach.self_collision._all_pairs",
     "workers.planning.kernels.check_batch",
     "workers.planning.kernels.check_edges",
+    "workers.planning.kernels.field_at",
     "workers.perception.grid_builder._march",
     "workers.perception.grid_builder._free_balls",
     "workers.perception.grid_builder._unseen_to_free",
