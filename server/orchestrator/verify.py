@@ -282,12 +282,24 @@ def job_checker(ctx: JobContext, grid: OccupancyGrid, target: Target) -> Feasibi
 
 
 def _clear_move(
-    ctx: JobContext, grid: OccupancyGrid, target: Target, u_from: Array, u_to: Array
+    ctx: JobContext,
+    grid: OccupancyGrid,
+    target: Target,
+    u_from: Array,
+    u_to: Array,
+    shift: Array | None = None,
 ) -> bool:
     """Whether the straight move u_from -> u_to (9,) keeps the planner's needs in `grid`
-    (`job_checker`), certified along the edge by the planner's own checker."""
-    ok, _ = job_checker(ctx, grid, target).edges(u_from[None], u_to[None], np.array([16]))
-    return bool(ok[0])
+    (`job_checker`), certified along the edge by the planner's own checker; with `shift` (3,)
+    m, the sensed tip less the model's at `u_from`, the soft segment judged displaced by it
+    (`FeasibilityChecker.check_displaced`, as the closed loop's grid guard judges it) at 17
+    configurations along the move."""
+    checker = job_checker(ctx, grid, target)
+    if shift is None:
+        ok, _ = checker.edges(u_from[None], u_to[None], np.array([16]))
+        return bool(ok[0])
+    t = np.linspace(0.0, 1.0, 17)[:, None]
+    return bool(checker.check_displaced(u_from + t * (u_to - u_from), shift).feasible.all())
 
 
 def _straight_back(
@@ -297,15 +309,17 @@ def _straight_back(
     u_from: Array,
     T_world_tip: Array,
     tried: list[str],
+    shift: Array | None = None,
 ) -> tuple[Array, float] | None:
     """The farthest straight back-off (`BACKOFFS_M`) from `u_from` (9,) along the tip axis of
-    `T_world_tip` (4, 4) that is clear in `grid`, with its distance (m); None, with the reasons
-    appended to `tried`, when none is."""
+    `T_world_tip` (4, 4) that is clear in `grid` (with the soft segment displaced by `shift`,
+    see `_clear_move`), with its distance (m); None, with the reasons appended to `tried`,
+    when none is."""
     for distance in BACKOFFS_M:
         u = backoff_actuation(u_from, T_world_tip, distance, DEFAULT_ARM)
         if u is None:
             tried.append(f"{100 * distance:g} cm: no joint solution")
-        elif grid is not None and not _clear_move(ctx, grid, target, u_from, u):
+        elif grid is not None and not _clear_move(ctx, grid, target, u_from, u, shift):
             tried.append(f"{100 * distance:g} cm: not clear in the grid")
         else:
             return u, distance
@@ -327,13 +341,17 @@ def _back_route(
     them, and the arm came from the first) until a straight back-off from one of them is clear
     or the camera is `BACKOFF_M` off the goal's surface (`retreat_route`); then, when clear,
     the camera turned towards the goal (`_look_at_goal`); [] when there is neither (view F
-    alone decides)."""
+    alone decides). The moves from the end pose judge the soft segment where the sensed tip
+    `T_world_tip` (4, 4) puts it (`_clear_move`'s shift); those along the plan, the model's."""
     tried: list[str] = []
-    straight = _straight_back(ctx, grid, target, u_end, T_world_tip, tried)
+    shift = T_world_tip[:3, 3] - tip_pose(u_end[None], DEFAULT_ARM)[0, :3, 3]
+    straight = _straight_back(ctx, grid, target, u_end, T_world_tip, tried, shift)
     route: list[Array] = []
     how = "none"
+    sensed = False  # whether the route starts with the straight back-off from the end pose
     if straight is not None:
         route, how = [straight[0]], f"straight back {100 * straight[1]:g} cm"
+        sensed = True
     elif retreat is not None and len(retreat) >= 2:
         # the first leg retraces the closed loop's last corrections and the guarded approach
         # (the arm just came that way, within a few mm and a few tenths of a radian); the rest
@@ -357,7 +375,8 @@ def _back_route(
         how += " (straight back-offs refused: " + "; ".join(tried) + ")"
     if not route:
         return [], how
-    look, looked = _look_at_goal(ctx, grid, target, route[-1])
+    # backed straight off with the pressures kept, the segment sags as it did at the end
+    look, looked = _look_at_goal(ctx, grid, target, route[-1], shift if sensed else None)
     if look is not None:
         route.append(look)
     return route, f"{how}; {looked}"
@@ -378,11 +397,15 @@ def retreat_route(retreat: Array, centre: Array, radius: float) -> list[Array]:
 
 
 def _look_at_goal(
-    ctx: JobContext, grid: OccupancyGrid | None, target: Target, u: Array
+    ctx: JobContext,
+    grid: OccupancyGrid | None,
+    target: Target,
+    u: Array,
+    shift: Array | None = None,
 ) -> tuple[Array | None, str]:
     """Actuations (9,) that turn the camera at `u` (9,) towards the perceived goal, keeping its
     position (the joints only), when it looks more than `LOOK_MIN_DEG` away from it and the move
-    is clear in `grid`; else None (a path's earlier configurations look along the path). With
+    is clear in `grid` (the soft segment displaced by `shift`, see `_clear_move`); else None (a path's earlier configurations look along the path). With
     what was done or why not (for the evidence)."""
     T = camera_of(u, DEFAULT_ARM)[0]
     to_goal = np.asarray(target.position, float) - T[:3, 3]
@@ -393,7 +416,7 @@ def _look_at_goal(
     turn = float(np.abs(turned - u)[:N_JOINTS].max())
     if residual > 0.01 or turn > MAX_BACKOFF_JOINT_RAD:
         return None, f"{angle:.0f} deg off, no turn (residual {residual:.3f}, {turn:.2f} rad)"
-    if grid is not None and not _clear_move(ctx, grid, target, u, turned):
+    if grid is not None and not _clear_move(ctx, grid, target, u, turned, shift):
         return None, f"{angle:.0f} deg off, the turn is not clear in the grid"
     return turned, f"turned {angle:.0f} deg to the goal"
 

@@ -200,3 +200,29 @@ def test_backing_off_along_the_plan_stops_once_the_camera_is_clear_of_the_goal()
     assert len(route) == first_clear + 1 >= 2
     np.testing.assert_allclose(route, steps[: first_clear + 1])
     assert len(retreat_route(np.array(steps), goal, radius=1.0)) == len(steps)
+
+
+def test_backing_off_from_the_end_judges_the_segment_where_its_tip_is_sensed():
+    """`_clear_move` with the sensed shift, as the moves from the end pose are checked: with a
+    block 5 cm beside the model's tip, staying put is clear for the model and not for a segment
+    whose tip the sensor shows 4.5 cm towards the block."""
+    from types import SimpleNamespace
+
+    from hyreach.scene.schema import Box
+    from server.orchestrator.verify import _clear_move
+    from server.schemas import ReachOptions
+    from sim_backend.ground_truth_grid import voxelise
+    from workers.perception.messages import Target
+
+    T = tip_pose(HOME[None], DEFAULT_ARM)[0]
+    side = np.cross(T[:3, 2], [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    block = Box(name="b", position=tuple(T[:3, 3] + 0.07 * side), size=(0.04,) * 3)
+    table = Box(name="table", position=(0.45, 0.0, -0.02), size=(1.5, 1.2, 0.04))
+    grid = voxelise([table, block])
+    ctx = SimpleNamespace(request=SimpleNamespace(options=ReachOptions()), memo={}, job_id="t")
+    goal = Target(label="g", position=(0.2, 0.4, 0.1), radius=0.03, confidence=1.0, n_views=2,
+                  n_points=10)  # fmt: skip
+    assert _clear_move(ctx, grid, goal, HOME, HOME)
+    assert _clear_move(ctx, grid, goal, HOME, HOME, np.zeros(3))
+    assert not _clear_move(ctx, grid, goal, HOME, HOME, 0.045 * side)
