@@ -8,9 +8,12 @@ rigid-contact count (the `end` event's `rigid_by_waypoint` and `rigid_first_wayp
 waypoint a rigid link first touched something on). The values go only into the result and
 `score` events; no stage reads them.
 
-For the evaluation's figures a scored reach also keeps tip-camera frames (the robot's own RGB,
-not truth) as artifacts `tip_start.png` (home, before EXPLORING), `tip_mid1.png`, `tip_mid2.png`
-(after the waypoints a third and two thirds along the path) and `tip_end.png`."""
+For the evaluation's figures a scored reach also keeps tip-camera frames as artifacts
+`tip_start.png` (home, before EXPLORING), `tip_mid1.png`, `tip_mid2.png` (after the waypoints
+a third and two thirds along the path) and `tip_end.png`: the tip camera's image, rendered by
+the truth verb from the camera's true pose. A `capture` would read the pose sensor and draw its
+noise, and a picture taken while the execution runs would then change, by when it came, every
+sensed pose after it: a scored reach would not repeat, nor match the same reach unscored."""
 
 from __future__ import annotations
 
@@ -59,7 +62,7 @@ class Scorer:
         """Store the tip camera's current frame as artifact tip_<label>.png (best effort)."""
         t0 = time.perf_counter()
         try:
-            view = await asyncio.wait_for(self.arm.run("capture"), self.ctx.timeouts.arm_query)
+            view = await asyncio.wait_for(self.arm.run("truth_frame"), self.ctx.timeouts.arm_query)
         except (HyReachError, TimeoutError):
             return
         finally:

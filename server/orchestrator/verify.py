@@ -405,8 +405,9 @@ def _look_at_goal(
 ) -> tuple[Array | None, str]:
     """Actuations (9,) that turn the camera at `u` (9,) towards the perceived goal, keeping its
     position (the joints only), when it looks more than `LOOK_MIN_DEG` away from it and the move
-    is clear in `grid` (the soft segment displaced by `shift`, see `_clear_move`); else None (a path's earlier configurations look along the path). With
-    what was done or why not (for the evidence)."""
+    is clear in `grid` (the soft segment displaced by `shift`, see `_clear_move`); else None
+    (a path's earlier configurations look along the path). With what was done or why not (for
+    the evidence)."""
     T = camera_of(u, DEFAULT_ARM)[0]
     to_goal = np.asarray(target.position, float) - T[:3, 3]
     angle = np.degrees(np.arccos(np.clip(T[:3, 2] @ to_goal / np.linalg.norm(to_goal), -1, 1)))

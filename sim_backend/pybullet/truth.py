@@ -11,6 +11,7 @@ from hyreach.contacts import ContactReport
 from hyreach.errors import SceneError
 from hyreach.scoring import ContactTally, TruthSnapshot
 from hyreach.se3 import Array
+from hyreach.state import CameraView
 from sim_backend.pybullet.camera import Frame, camera_from_tip, render
 
 if TYPE_CHECKING:
@@ -35,6 +36,17 @@ class PyBulletTruth:
     def true_camera_pose(self) -> Array:
         """Noise-free T_world_cam (4, 4), OpenCV axes."""
         return camera_from_tip(self._arm.true_tip(), self._arm.arm.camera)
+
+    def tip_frame(self) -> CameraView:
+        """The tip camera's view rendered as `capture` renders it, with the noise-free camera
+        pose: for the scorer's pictures. It reads no sensor, so it draws none of the noise
+        the robot's own readings do (a capture would, and a picture taken while a reach runs
+        would then change every sensed pose after it)."""
+        a = self._arm
+        with a._lock:
+            T = self.true_camera_pose()
+            frame = render(a.client, T, a.arm.camera, a.scene_lighting)
+            return CameraView(rgb=frame.rgb, T_world_cam=T, K=a.arm.camera.K, stamp=a._sim_time)
 
     def goal_positions(self) -> dict[str, Array]:
         pb = self._arm.client

@@ -189,16 +189,24 @@ def unpack_state(data: bytes) -> tuple[str, TipPose, JointState]:
     return str(body["event"]), pose, joints
 
 
-def pack_truth_request(goal: str) -> bytes:
-    return pack("truth_request", {"goal": goal})
+TRUTH_OPS = ("snapshot", "frame")  # the truth verb's requests (see docs/ZENOH.md)
 
 
-def unpack_truth_request(data: bytes) -> str:
+def pack_truth_request(goal: str, op: str = "snapshot") -> bytes:
+    return pack("truth_request", {"goal": goal, "op": op})
+
+
+def unpack_truth_request(data: bytes) -> tuple[str, str]:
+    """(goal, op) of a truth request: "snapshot" (the scoring facts about the goal object
+    `goal`) or "frame" (the tip camera's image rendered from its true pose; no goal)."""
     body, _ = expect(data, "truth_request")
-    goal = body.get("goal")
-    if not isinstance(goal, str) or not goal:
+    op = body.get("op", "snapshot")
+    if op not in TRUTH_OPS:
+        raise WireError(f"truth_request 'op' must be one of {', '.join(TRUTH_OPS)}, got {op!r}")
+    goal = body.get("goal", "")
+    if not isinstance(goal, str) or (op == "snapshot" and not goal):
         raise WireError("truth_request needs 'goal': the goal object's name")
-    return goal
+    return goal, op
 
 
 def pack_truth(s: TruthSnapshot) -> bytes:

@@ -344,11 +344,18 @@ class ArmService:
         return pack("stopped", {"idle": idle})
 
     def truth(self, data: bytes) -> bytes:
-        """Evaluation only: the scoring facts about a goal object (simulator truth)."""
-        goal = unpack_truth_request(data)
+        """Evaluation only: the scoring facts about a goal object, or the tip camera's frame
+        rendered from its true pose (simulator truth). A truth frame reads no sensor: the
+        scorer's pictures leave the noise the robot's own readings draw as it was."""
+        goal, op = unpack_truth_request(data)
         truth = getattr(self.backend, "truth", None)
         if truth is None:
             raise BackendError("no simulator truth yet: reset the arm into a scene first")
+        if op == "frame":
+            tip_frame = getattr(truth, "tip_frame", None)
+            if tip_frame is None:
+                raise BackendError("this simulator's truth renders no tip frames")
+            return pack_view(tip_frame())
         return pack_truth(truth.snapshot(goal))
 
 

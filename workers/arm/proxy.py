@@ -151,6 +151,12 @@ class ZenohArm:
         must serve the `truth` verb, `--expose-truth`). Never for deciding motion."""
         return unpack_truth(self._call(TRUTH_VERB, pack_truth_request(goal)))
 
+    def truth_frame(self) -> CameraView:
+        """Evaluation only: the tip camera's image rendered from its true pose (no sensor
+        read, so the robot's sensed poses stay as they would be without it); for pictures,
+        never for deciding motion."""
+        return unpack_view(self._call(TRUTH_VERB, pack_truth_request("", "frame")))
+
     def close(self) -> None:
         if not self._closed:
             self._client.close()

@@ -73,3 +73,42 @@ def test_expose_truth_refuses_a_backend_without_it():
     with pytest.raises(BackendError, match="expose-truth"):
         ArmService(planar, expose_truth=True)
     planar.close()
+
+
+def test_a_truth_frame_is_the_tip_image_and_leaves_the_sensor_noise_alone(hub):
+    """The scorer's pictures come from the truth verb: the image `capture` renders, from the
+    camera's true pose, and no sensor read. Two arms reset alike read the same noisy poses
+    whether or not a truth frame was taken in between (a capture would have drawn noise)."""
+    _, settings = hub
+    a, b = PyBulletArm(), PyBulletArm()
+    a.reset("open", 3)
+    b.reset("open", 3)
+    ns, cs = open_session(settings), open_session(settings)
+    node = serve_arm(ns, "tf", a, expose_truth=True)
+    try:
+        arm = ZenohArm(cs, "tf")
+        _wait_live(arm)
+        frame = arm.truth_frame()
+        np.testing.assert_array_equal(frame.rgb, b.capture().rgb)  # b draws capture's noise
+        np.testing.assert_allclose(frame.T_world_cam, a.truth.true_camera_pose(), atol=1e-12)
+        b.reset("open", 3)  # the same noise stream again
+        np.testing.assert_array_equal(arm.read_pose().T_world_tip, b.read_pose().T_world_tip)
+    finally:
+        node.close()
+        ns.close()
+        cs.close()
+        a.close()
+        b.close()
+
+
+def test_a_truth_request_names_what_it_wants():
+    from hyreach.wire import WireError, pack
+    from workers.arm.messages import pack_truth_request, unpack_truth_request
+
+    assert unpack_truth_request(pack_truth_request("red apple")) == ("red apple", "snapshot")
+    assert unpack_truth_request(pack_truth_request("", "frame")) == ("", "frame")
+    assert unpack_truth_request(pack("truth_request", {"goal": "pear"})) == ("pear", "snapshot")
+    with pytest.raises(WireError, match="'op' must be one of snapshot, frame"):
+        unpack_truth_request(pack_truth_request("pear", "depth"))
+    with pytest.raises(WireError, match="needs 'goal'"):
+        unpack_truth_request(pack_truth_request("", "snapshot"))
