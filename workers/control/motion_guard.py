@@ -31,6 +31,7 @@ from hyreach.se3 import Array
 from workers.planning.checker import FeasibilityChecker
 
 EDGE_SAMPLES = 16  # configurations checked along a move where the edge is not certified whole
+SAMPLE_STEP_M = 0.001  # m: most any point moves between two configurations a guard checks
 
 
 class GuardSpec(BaseModel):
@@ -77,15 +78,24 @@ class MotionGuard:
         return cls(make_checker(grid, arm, settings, carve))
 
     def clear(self, u_from: Array, u_to: Array, shift: Array | None = None) -> bool:
-        """Whether the straight move from actuations `u_from` to `u_to` (9,) is feasible. With
-        `shift` (3,) m, the sensed tip less the model's tip at `u_from` (world frame), the soft
-        segment is judged where that puts it (`FeasibilityChecker.check_displaced`) at
-        `EDGE_SAMPLES` + 1 configurations along the move, both ends included; the rigid links
-        and self-collision as without it. Without, the model's move is checked (certified
-        edges)."""
+        """Whether the straight move from actuations `u_from` to `u_to` (9,) is feasible.
+
+        Without `shift`, the model's move is checked as the planner checks an edge (certified:
+        every need plus the motion margin at its checked configurations). With `shift` (3,) m,
+        the sensed tip less the model's tip at `u_from` (world frame), the soft segment is
+        judged where that puts it (`FeasibilityChecker.check_displaced`), the rigid links and
+        self-collision as the model has them, at configurations so close along the move that no
+        point of the arm moves more than `SAMPLE_STEP_M` between two (at least `EDGE_SAMPLES`
+        + 1, both ends included), each against the needs without the motion margin: the margin
+        is what lets an edge's checks hold between its samples, and these are that dense. (A
+        planned end configuration keeps the margin and often no more: with it, a correction of
+        a few milliradians put a rigid sample under its need.)"""
         a, b = np.asarray(u_from, float), np.asarray(u_to, float)
         if shift is None:
             ok, _ = self.checker.edges(a[None], b[None], np.array([EDGE_SAMPLES]))
             return bool(ok[0])
-        t = np.linspace(0.0, 1.0, EDGE_SAMPLES + 1)[:, None]
-        return bool(self.checker.check_displaced(a + t * (b - a), shift).feasible.all())
+        travel = float(np.abs(b - a) @ self.checker.displacement_per_unit)  # m, bound
+        n = max(EDGE_SAMPLES, int(np.ceil(travel / SAMPLE_STEP_M)))
+        t = np.linspace(0.0, 1.0, n + 1)[:, None]
+        res = self.checker.check_displaced(a + t * (b - a), shift, margin=False)
+        return bool(res.feasible.all())

@@ -482,7 +482,7 @@ class FeasibilityChecker:
             feasible=self._verdict(rigid, soft, pen, hit),
         )
 
-    def check_displaced(self, u: Array, shift: Array) -> CheckResult:
+    def check_displaced(self, u: Array, shift: Array, margin: bool = True) -> CheckResult:
         """`check` of configurations u (B, 9) with the soft segment where a tip sensor puts it:
         the soft sample at arc length s displaced by (s / L) `shift` (3,) m, world frame, from
         the model's arc (nothing at its base, where the rigid kinematics are exact; all of
@@ -491,10 +491,13 @@ class FeasibilityChecker:
         sensed tip less the model's tip at the configuration the arm is at: the segment sags or
         deflects from its model by what its tip shows (gravity on a segment held sideways moves
         its tip 1-2 cm), and the correction is judged where the segment will be, not where the
-        model would put it."""
+        model would put it. Without `margin`, against the needs less the motion margin (as
+        `check`)."""
         u = np.atleast_2d(np.asarray(u, dtype=float))
         shift = np.asarray(shift, dtype=float).reshape(3)
-        rigid, _, _, hit = self._run(u, -1)
+        rigid, _, _, hit = self._run(u, -1, margin)
+        m_mm = 0.0 if margin else self.motion_margin * 1000.0
+        soft_need = self._soft_need if self.mode == "points" else self._soft_need - m_mm
         n = self.arm.backbone.n_soft
         s: Array = np.arange(1, n + 1, dtype=np.float64) * self._soft_ds  # the kernel's samples
         pts = soft_frames(u, self.arm, s)[:, :, :3, 3] + (s / s[-1])[None, :, None] * shift
@@ -513,10 +516,10 @@ class FeasibilityChecker:
             read,
         )
         c = read.reshape(len(u), -1)
-        soft = (c < self._soft_need).sum(axis=1).astype(np.int32)
+        soft = (c < soft_need).sum(axis=1).astype(np.int32)
         pen = np.zeros(len(u), np.int32)
         if self.mode != "points":
-            pen = (c < self._pen_need).sum(axis=1).astype(np.int32)
+            pen = (c < self._pen_need - m_mm).sum(axis=1).astype(np.int32)
         return CheckResult(
             rigid_hits=rigid,
             soft_hits=soft,

@@ -128,3 +128,28 @@ def test_the_executor_measures_the_shift_from_the_sensed_tip(arm):
     T_off = T.copy()
     T_off[:3, 3] += 0.045 * side
     assert ex.guarded(hold, HOME, T_off).refused
+
+
+def test_the_closed_loop_may_use_the_motion_margin_the_planner_kept():
+    """A configuration meeting every need but not the motion margin on top (as a planned end
+    often is, to the millimetre) may be held and corrected from by the closed loop (sensed
+    shift given, dense checks against the plain needs), while an edge of the planner's from it
+    is refused (certified with the margin)."""
+    from sim_backend.ground_truth_grid import ground_truth_grid
+    from sim_backend.scenes import instantiate, load_scene
+
+    grid = ground_truth_grid(instantiate(load_scene("clutter"), 0))
+    spec = GuardSpec(origin=tuple(grid.origin), voxel=grid.voxel, tau=6)
+    guard = MotionGuard.build(spec, grid.states, DEFAULT_ARM)
+    rng = np.random.default_rng(5)
+    u = HOME + np.c_[rng.uniform(-0.8, 0.8, (3000, 6)), rng.uniform(0, 60, (3000, 3))]
+    plain = guard.checker.check(u, margin=False).feasible
+    full = guard.checker.check(u).feasible
+    edge = u[plain & ~full]
+    assert len(edge) > 0  # some configurations lie in the margin's band
+    for q in edge[:5]:
+        assert guard.clear(q, q, np.zeros(3))
+        assert not guard.clear(q, q)
+    np.testing.assert_array_equal(
+        guard.checker.check_displaced(u[:400], np.zeros(3), margin=False).feasible, plain[:400]
+    )
