@@ -470,10 +470,13 @@ class FeasibilityChecker:
             return (rigid == 0) & (soft <= self.tau) & (pen == 0) & apart
         return (rigid == 0) & (soft <= self.tau) & apart
 
-    def check(self, u: Array, margin: bool = True) -> CheckResult:
-        """Feasibility of configurations u (B, 9), with the exact counts; `margin` False checks
-        the needs without the motion margin (what a certified edge guarantees all along it)."""
-        rigid, soft, pen, hit = self._run(u, -1, margin)
+    def _result(
+        self,
+        rigid: NDArray[np.int32],
+        soft: NDArray[np.int32],
+        pen: NDArray[np.int32],
+        hit: NDArray[np.int32],
+    ) -> CheckResult:
         return CheckResult(
             rigid_hits=rigid,
             soft_hits=soft,
@@ -481,6 +484,12 @@ class FeasibilityChecker:
             self_collides=hit > 0,
             feasible=self._verdict(rigid, soft, pen, hit),
         )
+
+    def check(self, u: Array, margin: bool = True) -> CheckResult:
+        """Feasibility of configurations u (B, 9), with the exact counts; `margin` False checks
+        the needs without the motion margin (what a certified edge guarantees all along it)."""
+        rigid, soft, pen, hit = self._run(u, -1, margin)
+        return self._result(rigid, soft, pen, hit)
 
     def check_displaced(self, u: Array, shift: Array, margin: bool = True) -> CheckResult:
         """`check` of configurations u (B, 9) with the soft segment where a tip sensor puts it:
@@ -520,13 +529,7 @@ class FeasibilityChecker:
         pen = np.zeros(len(u), np.int32)
         if self.mode != "points":
             pen = (c < self._pen_need - m_mm).sum(axis=1).astype(np.int32)
-        return CheckResult(
-            rigid_hits=rigid,
-            soft_hits=soft,
-            soft_inside=pen,
-            self_collides=hit > 0,
-            feasible=self._verdict(rigid, soft, pen, hit),
-        )
+        return self._result(rigid, soft, pen, hit)
 
     def feasible(self, u: Array, margin: bool = True) -> NDArray[np.bool_]:
         """Whether each configuration u (B, 9) is feasible; the same verdict as `check`, faster:
