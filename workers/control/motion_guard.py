@@ -31,7 +31,7 @@ from hyreach.se3 import Array
 from workers.planning.checker import FeasibilityChecker
 
 EDGE_SAMPLES = 16  # configurations checked along a move where the edge is not certified whole
-SAMPLE_STEP_M = 0.001  # m: most any point moves between two configurations a guard checks
+SAMPLE_STEP_M = 0.001  # m: the farthest any point of the arm moves between two checks
 
 
 class GuardSpec(BaseModel):
