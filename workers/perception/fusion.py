@@ -3,10 +3,18 @@
 A view's depth is kept where its stereo pairs agree, then only where other views' depth maps
 confirm it (geometric consistency: the point projected into view k lands within a relative
 tolerance of view k's own depth there). Confidence grows with the number of confirming views.
+
+Semi-global matching fattens foreground: pixels just past an object's outline, which see the
+background, get the object's depth (the matching window straddles the outline, and smoothing
+carries the disparity into a weakly textured background). Every view sees such a fringe from
+about the same side, so the views confirm one another's. `fuse_views` drops each view's
+`fattened_fringe`: grown from the near side of its depth jumps up to the nearest image edge, the
+object's true outline (docs/PERCEPTION.md).
 """
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import open3d as o3d
 from numpy.typing import NDArray
@@ -92,19 +100,67 @@ def consistent_views(
     return count
 
 
+def foreground_edges(depth: NDArray[np.float32], radius: int, jump: float) -> NDArray[np.bool_]:
+    """Pixels (H, W) of a depth map (H, W) m with some depth more than `jump` (relative) farther
+    within `radius` px (a square window): the foreground side of a depth edge, where matching
+    fattens. NaN pixels are neither edges nor farther."""
+    if radius <= 0:
+        return np.zeros(depth.shape, dtype=bool)
+    near = np.nan_to_num(depth, nan=0.0).astype(np.float32)
+    far = cv2.dilate(near, np.ones((2 * radius + 1, 2 * radius + 1), np.uint8))
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(depth) & (far > depth * (1.0 + jump))
+
+
+def fattened_fringe(
+    depth: NDArray[np.float32],
+    rgb: Array,
+    radius: int,
+    jump: float,
+    edge_gradient: float,
+) -> NDArray[np.bool_]:
+    """The pixels (H, W) that matching likely fattened in a view's depth (H, W) m: grown from
+    the near side of each depth jump (`foreground_edges` at 1 px) into nearer pixels, at most
+    `radius` px, through pixels of weak image gradient only (below `edge_gradient` grey
+    levels per pixel in the view's RGB (H, W, 3)). A foreground bleeds into a weakly textured
+    background as far as the matching window's smoothing carries it, and stops at the
+    object's true outline, which is an image edge; against a textured background it hardly
+    bleeds, and the growth stops at once."""
+    if radius <= 0:
+        return np.zeros(depth.shape, dtype=bool)
+    zone = foreground_edges(depth, radius, jump)
+    gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    gx = cv2.Sobel(gray, cv2.CV_32F, 1, 0, ksize=3) / 8.0  # grey levels per pixel
+    gy = cv2.Sobel(gray, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+    weak = zone & (np.hypot(gx, gy) < edge_gradient)
+    fringe = (foreground_edges(depth, 1, jump) & weak).astype(np.uint8)
+    kernel = np.ones((3, 3), np.uint8)
+    for _ in range(radius - 1):
+        grown = cv2.dilate(fringe, kernel) & weak
+        if np.array_equal(grown, fringe):
+            break
+        fringe = grown.astype(np.uint8)
+    return fringe.astype(bool)
+
+
 def fuse_views(
     views: list[CameraView],
     depths: list[NDArray[np.float32]],
     agreement: list[NDArray[np.int32]],
     min_consistent: int = 2,
     rel_tol: float = 0.015,
+    edge_radius: int = 0,
+    edge_jump: float = 0.05,
+    edge_gradient: float = 6.0,
 ) -> PointCloud:
     """The fused cloud: every view's depth pixels that at least `min_consistent` other views
-    confirm, coloured from their view, with confidence = confirmations / 4 (capped at 1) scaled
-    down for pixels only one stereo pair produced."""
+    confirm and that lie outside its `fattened_fringe(depth, rgb, edge_radius, edge_jump,
+    edge_gradient)`, coloured from their view, with confidence = confirmations / 4 (capped at
+    1) scaled down for pixels only one stereo pair produced."""
     clouds: list[PointCloud] = []
     for i, (view, depth) in enumerate(zip(views, depths, strict=True)):
-        ok = np.isfinite(depth)
+        fringe = fattened_fringe(depth, view.rgb, edge_radius, edge_jump, edge_gradient)
+        ok = np.isfinite(depth) & ~fringe
         if not ok.any():
             continue
         pts = backproject(view, np.nan_to_num(depth))[ok]

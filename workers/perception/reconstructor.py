@@ -74,12 +74,17 @@ class PairCache:
 @dataclass
 class StereoReconstructor:
     """Multi-view stereo with known poses: semi-global matching on each view's best partners
-    (rectified by a common rotation), pair agreement, cross-view geometric consistency, voxel
-    merge and statistical outlier removal."""
+    (rectified by a common rotation), pair agreement, cross-view geometric consistency without
+    each view's fattened fringe (`fusion.fattened_fringe`: at most `edge_radius` px from depth
+    jumps of `edge_jump`, relative, through image gradients below `edge_gradient` grey levels per
+    px), voxel merge and statistical outlier removal."""
 
     settings: StereoSettings = field(default_factory=StereoSettings)
     partners: int = 4
     min_consistent: int = 2
+    edge_radius: int = 10
+    edge_jump: float = 0.05
+    edge_gradient: float = 6.0
     merge_voxel: float = 0.003
     threads: int = 2
     name: str = "stereo"
@@ -123,7 +128,15 @@ class StereoReconstructor:
             d, n = fuse_pairs(shape, [r for r in results if r.ref == i])
             depths.append(d)
             agreement.append(n)
-        cloud = fuse_views(views, depths, agreement, self.min_consistent)
+        cloud = fuse_views(
+            views,
+            depths,
+            agreement,
+            self.min_consistent,
+            edge_radius=self.edge_radius,
+            edge_jump=self.edge_jump,
+            edge_gradient=self.edge_gradient,
+        )
         t2 = time.perf_counter()
         cloud = clean(cloud, self.merge_voxel)
         t3 = time.perf_counter()

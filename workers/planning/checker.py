@@ -15,7 +15,8 @@ ablation: only the end effector is checked. Rigid links are capsules in every mo
 `carve` lists balls (centre (3,) m, radius m[, core m]) around goal objects: the soft segment
 may touch those freely (it is meant to reach the goal), while the rigid links still keep clear of
 them; occupied voxels are freed only where they are joined to the goal's core (its own radius),
-so nothing else near the goal (a board in front of it) is carved away (`carved_voxels`).
+and only inside the core when what joins them runs on past the ball, so nothing else near the
+goal (a board in front of it) is carved away (`carved_voxels`).
 In every mode a configuration whose arm collides with itself is infeasible
 (`hyreach.self_collision`: rigid link against rigid link, soft segment against the rigid arm;
 `self_collision=False` turns it off): its capsules must keep the motion margin's share of
@@ -91,27 +92,34 @@ def ball_parts(ball: Carve) -> tuple[Array, float, float]:
 def carved_voxels(grid: OccupancyGrid, ball: Carve) -> NDArray[np.int64]:
     """Indices (N, 3) of the voxels a carve ball (centre, radius, core) frees: every voxel
     whose centre lies within `radius` plus a voxel (the goal's radius plus the carve margin),
-    except occupied voxels that do not belong to the goal: an occupied voxel is freed only when
-    its 26-connected blob of occupied voxels inside the ball reaches the core (within `core`,
-    the goal's own radius, plus half a voxel diagonal). So the goal's own surface is freed even
-    where it lies outside a radius perception underestimated, while a board or a wall near the
-    goal, not joined to it, is not (a goal behind a board would otherwise free the board near
-    it, and the soft segment would be planned through it). A ball given as (centre, radius)
-    has core = radius."""
+    except occupied voxels that do not belong to the goal. An occupied voxel is the goal's when
+    its 26-connected blob of occupied voxels reaches the core (within `core`, the goal's own
+    radius, plus half a voxel diagonal); a blob that also runs on past the ball (a board, a
+    wall or a shelf the goal touches in the grid) is the goal's only inside the core. So the
+    goal's own surface is freed even where it lies outside a radius perception underestimated,
+    while a board near the goal is not: not when it stands apart (a goal behind a board would
+    otherwise free the board near it, and the soft segment would be planned through it), and
+    not beyond the core when the reconstruction joins them (the holes scene's apple, 1.5 cm
+    behind the board, with its radius overestimated by 0.7 cm). A ball given as (centre,
+    radius) has core = radius."""
     c, radius, core = ball_parts(ball)
-    lo, hi = _ball_block(grid, c, radius + grid.voxel, 0.0)
+    v = grid.voxel
+    lo, hi = _ball_block(grid, c, radius + 2 * v, 0.0)
     axes = [np.arange(a, b) for a, b in zip(lo, hi, strict=True)]
     idx = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     d = np.linalg.norm(grid.centers(idx) - c, axis=1)
-    inside = d <= radius + grid.voxel
+    inside = d <= radius + v
     occupied = grid.states[idx[:, 0], idx[:, 1], idx[:, 2]] == OCCUPIED
+    # the blobs within the ball and one voxel's shell around it: a blob in the shell runs on
     blobs, _ = ndimage.label(
-        (inside & occupied).reshape(hi - lo), structure=np.ones((3, 3, 3), dtype=bool)
+        (occupied & (d <= radius + 2 * v)).reshape(hi - lo), structure=np.ones((3, 3, 3), bool)
     )
     blobs = blobs.reshape(-1)
-    in_core = d <= core + np.sqrt(3) / 2 * grid.voxel
+    in_core = d <= core + np.sqrt(3) / 2 * v
     goal_blobs = np.unique(blobs[in_core & (blobs > 0)])
-    keep = inside & (~occupied | np.isin(blobs, goal_blobs))
+    running_on = np.unique(blobs[~inside & (blobs > 0)])
+    goal = np.isin(blobs, goal_blobs) & (in_core | ~np.isin(blobs, running_on))
+    keep = inside & (~occupied | goal)
     return idx[keep]
 
 

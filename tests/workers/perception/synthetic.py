@@ -64,6 +64,58 @@ def render_plane(T_world_cam: Array, tex: np.ndarray, extent: float = 1.0) -> Ca
     return CameraView(rgb=rgb, T_world_cam=T_world_cam, K=cam.K, stamp=0.0)
 
 
+BOARD_OFFSET = 0.1  # m: the board's plane lies this much nearer the cameras than the plane's
+BOARD_SIZE = (0.14, 0.10)  # m along e1, e2, centred in front of PLANE_POINT
+
+
+def _plane_homography(T_world_cam: Array, point: Array, extent: float, size: int) -> Array:
+    """Texture pixels (size x size over extent x extent m, centred on `point`, in the plane's
+    axes) -> image pixels of the camera at T_world_cam."""
+    cam = DEFAULT_ARM.camera
+    e1, e2, _ = plane_axes()
+    R, c = T_world_cam[:3, :3], T_world_cam[:3, 3]
+    s = extent / size
+    A = np.array([[s, 0, -extent / 2], [0, s, -extent / 2], [0, 0, 1.0]])
+    return cam.K @ R.T @ np.stack([e1, e2, point - c], axis=1) @ A
+
+
+def render_board(T_world_cam: Array, tex: np.ndarray, board_tex: np.ndarray) -> CameraView:
+    """The textured plane with a textured board (`BOARD_SIZE`, parallel to it, `BOARD_OFFSET`
+    nearer) in front of it: a depth edge all round the board's outline."""
+    cam = DEFAULT_ARM.camera
+    back = render_plane(T_world_cam, tex).rgb
+    _, _, n = plane_axes()
+    w, h = BOARD_SIZE
+    H = _plane_homography(T_world_cam, PLANE_POINT + n * BOARD_OFFSET, w, board_tex.shape[0])
+    # the texture's middle `rows` rows span the board's height h
+    size = board_tex.shape[0]
+    rows = round(size * h / w)
+    Hb = H @ np.array([[1, 0, 0], [0, 1, (size - rows) / 2], [0, 0, 1.0]])
+    front = cv2.warpPerspective(board_tex[:rows], Hb, (cam.width, cam.height))
+    mask = cv2.warpPerspective(np.full((rows, size), 255, np.uint8), Hb, (cam.width, cam.height))
+    rgb = np.where(mask[..., None] > 127, front, back)
+    return CameraView(rgb=rgb, T_world_cam=T_world_cam, K=cam.K, stamp=0.0)
+
+
+def board_fringe(points: Array, tol: float = 0.004) -> Array:
+    """Of points (N, 3): those on the board's plane (within `tol` m) but more than `tol` m
+    outside its outline, where no surface is: the matcher's foreground fattening."""
+    e1, e2, n = plane_axes()
+    rel = points - (PLANE_POINT + n * BOARD_OFFSET)
+    on = np.abs(rel @ n) <= tol
+    w, h = BOARD_SIZE
+    out = (np.abs(rel @ e1) > w / 2 + tol) | (np.abs(rel @ e2) > h / 2 + tol)
+    return on & out
+
+
+def board_inside(points: Array, tol: float = 0.004) -> Array:
+    """Of points (N, 3): those on the board (within `tol` m of its plane, inside its outline)."""
+    e1, e2, n = plane_axes()
+    rel = points - (PLANE_POINT + n * BOARD_OFFSET)
+    w, h = BOARD_SIZE
+    return (np.abs(rel @ n) <= tol) & (np.abs(rel @ e1) <= w / 2) & (np.abs(rel @ e2) <= h / 2)
+
+
 def plane_distance(points: Array) -> Array:
     _, _, n = plane_axes()
     return np.abs((points - PLANE_POINT) @ n)

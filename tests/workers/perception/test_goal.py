@@ -76,7 +76,8 @@ def test_an_upright_goal_is_a_cylinder_and_no_candidate_is_inside_it(open_run):
     assert abs(t.half_height - 0.05) < 0.015, t.half_height
     for c in [*reply.candidates, *reply.touch]:
         assert c.target_half_height == t.half_height
-        assert _inside_mug_cm(c.position, truth["blue mug"]) < 1.0
+        # on the perceived surface: within the localisation error (0.9 cm here) of the true one
+        assert _inside_mug_cm(c.position, truth["blue mug"]) < 1.2
     extra, _ = region_goals(list(reply.candidates))
     assert extra
     deepest = max(_inside_mug_cm(g.position, truth["blue mug"]) for g in extra)

@@ -12,7 +12,15 @@ from workers.perception.reconstructor import (
 )
 from workers.perception.stereo import StereoSettings, pair_depth, pair_graph
 
-from .synthetic import camera_grid, plane_distance, render_plane, texture
+from .synthetic import (
+    board_fringe,
+    board_inside,
+    camera_grid,
+    plane_distance,
+    render_board,
+    render_plane,
+    texture,
+)
 
 
 @pytest.fixture(scope="module")
@@ -96,3 +104,61 @@ def test_the_pair_cache_is_bounded(plane_views):
     recon = StereoReconstructor(cache=cache)
     recon.reconstruct(plane_views)
     assert recon.timings["pairs"] > 3 and len(cache._pairs) == 3
+
+
+@pytest.fixture(scope="module", params=[1.0, 0.1], ids=["textured", "faint"])
+def board_views(request):
+    """The board in front of the plane; the plane's texture at full contrast or at a tenth
+    of it (a faint background, into which matching fattens the board by up to 1.2 cm)."""
+    tex = texture(seed=0).astype(float)
+    tex = (tex * request.param + 128 * (1 - request.param)).astype(np.uint8)
+    board_tex = texture(size=256, seed=1)
+    return request.param, [render_board(T, tex, board_tex) for T in camera_grid()]
+
+
+def test_the_fattened_fringe_is_trimmed_and_the_board_kept(board_views):
+    """A board 10 cm in front of a plane: without the trim, matching puts points at the
+    board's depth past its outline (foreground fattening: hundreds of points 2 mm or more
+    past it against the faint plane); with it, a twentieth of them remain (against the
+    textured plane no more than before), while the board keeps its surface points."""
+    contrast, views = board_views
+    plain = StereoReconstructor(edge_radius=0).reconstruct(views)
+    trimmed = StereoReconstructor().reconstruct(views)
+    fringe_plain = int(board_fringe(plain.points, 0.002).sum())
+    fringe_trimmed = int(board_fringe(trimmed.points, 0.002).sum())
+    if contrast < 1:
+        assert fringe_plain > 300  # the fattening is there to trim
+        assert fringe_trimmed <= 0.05 * fringe_plain
+    else:
+        assert fringe_trimmed <= fringe_plain
+    assert board_inside(trimmed.points).sum() >= 0.95 * board_inside(plain.points).sum()
+    back = trimmed.points[~board_inside(trimmed.points) & ~board_fringe(trimmed.points)]
+    assert np.median(plane_distance(back)) < 0.003
+
+
+def test_foreground_edges_mark_the_near_side_of_a_depth_jump():
+    from workers.perception.fusion import foreground_edges
+
+    depth = np.full((20, 30), 0.5, np.float32)
+    depth[:, 15:] = 0.3  # the near side
+    depth[0, :] = np.nan
+    edges = foreground_edges(depth, 3, 0.05)
+    assert edges[5:, 15:18].all() and not edges[5:, 18:].any()
+    assert not edges[:, :15].any()  # the far side never
+    assert not edges[0].any()  # nor a pixel with no depth
+    assert not foreground_edges(depth, 0, 0.05).any()
+
+
+def test_the_fringe_grows_through_flat_image_and_stops_at_an_image_edge():
+    """The depth jump at column 15, the object's true outline (an image edge) at column 20:
+    columns 15-19 carry the object's depth over flat background, and only they are trimmed."""
+    from workers.perception.fusion import fattened_fringe
+
+    depth = np.full((20, 40), 0.5, np.float32)
+    depth[:, 15:] = 0.3
+    rgb = np.full((20, 40, 3), 100, np.uint8)
+    rgb[:, 20:] = np.random.default_rng(0).integers(0, 255, (20, 20, 3))  # textured object
+    fringe = fattened_fringe(depth, rgb, 10, 0.05, 6.0)
+    assert fringe[2:-2, 15:19].all()
+    assert not fringe[:, 20:].any() and not fringe[:, :15].any()
+    assert not fattened_fringe(depth, rgb, 0, 0.05, 6.0).any()

@@ -269,6 +269,24 @@ def test_carving_frees_the_goal_but_not_a_board_near_it():
     assert (freed2 & board).any()
 
 
+def test_a_board_joined_to_the_goal_is_freed_only_inside_the_core():
+    """The goal touching the board in the grid (no gap), its radius overestimated by 0.7 cm:
+    the goal's voxels are freed, the board's only within the core; the board's voxels beyond
+    it, which a planned tip would have to pass through, stay occupied."""
+    from workers.planning.checker import carved_voxels
+
+    grid, c, board, ball = _board_and_ball(0.0)
+    core = 0.03 + 0.007
+    sel = carved_voxels(grid, (c, core + 0.02, core))
+    freed = np.zeros(grid.shape, bool)
+    freed[tuple(sel.T)] = True
+    d = np.linalg.norm(grid.centers(np.argwhere(np.ones(grid.shape, bool))) - c, axis=1)
+    in_core = d.reshape(grid.shape) <= core + np.sqrt(3) / 2 * grid.voxel
+    assert (board & ~in_core & (d.reshape(grid.shape) <= core + 0.03)).any()  # in the ball
+    assert not (freed & board & ~in_core).any()
+    assert (freed | ~ball).all()  # every goal voxel freed
+
+
 @pytest.mark.parametrize(
     "options", [{}, {"mode": "points"}, {"mode": "tip"}, {"rigid_only": True}], ids=str
 )
