@@ -94,16 +94,14 @@ def carved_voxels(grid: OccupancyGrid, ball: Carve) -> NDArray[np.int64]:
     whose centre lies within `radius` plus a voxel (the goal's radius plus the carve margin),
     except occupied voxels that do not belong to the goal. An occupied voxel is the goal's when
     its 26-connected blob of occupied voxels reaches the core (within `core`, the goal's own
-    radius, plus half a voxel diagonal); a blob that also runs on past the ball as a sheet
-    (`_is_sheet` over its voxels outside the core: a board, a wall or a shelf the goal touches
-    in the grid) is the goal's only inside the core. So the goal's own surface is freed even
-    where it lies outside a radius perception underestimated, while a board near the goal is
-    not: not when it stands apart (a goal behind a board would otherwise free the board near
-    it, and the soft segment would be planned through it), and not beyond the core when the
-    reconstruction joins them (the holes scene's apple, 1.5 cm behind the board, with its
-    radius overestimated by 0.7 cm). Leaves joined to a fruit, a bunch and not a sheet, are
-    freed with it within the ball (the segment may push through foliage that close to the
-    fruit). A ball given as (centre, radius) has core = radius."""
+    radius, plus half a voxel diagonal); a blob that also runs on past the ball (a board, a
+    wall or a shelf the goal touches in the grid) is the goal's only inside the core. So the
+    goal's own surface is freed even where it lies outside a radius perception underestimated,
+    while a board near the goal is not: not when it stands apart (a goal behind a board would
+    otherwise free the board near it, and the soft segment would be planned through it), and
+    not beyond the core when the reconstruction joins them (the holes scene's apple, 1.5 cm
+    behind the board, with its radius overestimated by 0.7 cm). A ball given as (centre,
+    radius) has core = radius."""
     c, radius, core = ball_parts(ball)
     v = grid.voxel
     lo, hi = _ball_block(grid, c, radius + 2 * v, 0.0)
@@ -120,24 +118,9 @@ def carved_voxels(grid: OccupancyGrid, ball: Carve) -> NDArray[np.int64]:
     in_core = d <= core + np.sqrt(3) / 2 * v
     goal_blobs = np.unique(blobs[in_core & (blobs > 0)])
     running_on = np.unique(blobs[~inside & (blobs > 0)])
-    centres = grid.centers(idx)
-    sheets = [b for b in running_on if _is_sheet(centres[(blobs == b) & inside & ~in_core])]
-    goal = np.isin(blobs, goal_blobs) & (in_core | ~np.isin(blobs, sheets))
+    goal = np.isin(blobs, goal_blobs) & (in_core | ~np.isin(blobs, running_on))
     keep = inside & (~occupied | goal)
     return idx[keep]
-
-
-SHEET_RATIO = 0.3  # a blob thinner than this share of its extent is a sheet (dev split: 0.17-0.64)
-
-
-def _is_sheet(points: Array) -> bool:
-    """Whether voxel centres (N, 3) m form a sheet: their spread along the thinnest principal
-    axis is under `SHEET_RATIO` of that along the widest (a board, a wall, a shelf's face or a
-    table; leaves and branches in a bunch are not). Fewer than 4 points: not a sheet."""
-    if len(points) < 4:
-        return False
-    spread = np.sqrt(np.maximum(np.linalg.eigvalsh(np.cov((points - points.mean(0)).T)), 0.0))
-    return bool(spread[0] < SHEET_RATIO * max(float(spread[-1]), 1e-9))
 
 
 def _carved_clearance_mm(

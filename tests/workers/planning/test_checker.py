@@ -287,32 +287,6 @@ def test_a_board_joined_to_the_goal_is_freed_only_inside_the_core():
     assert (freed | ~ball).all()  # every goal voxel freed
 
 
-def test_foliage_joined_to_the_goal_is_freed_with_it_within_the_ball():
-    """A fruit in a bunch of leaves that runs on past the carve ball (a 6 cm thick tangle, not
-    a sheet): the leaves within the ball are freed with the fruit, those past it are not."""
-    from workers.planning.checker import carved_voxels
-
-    grid = OccupancyGrid(
-        np.full((30, 30, 30), FREE, np.uint8), np.array([-0.15, -0.15, -0.15]), 0.01
-    )
-    centres = grid.centers(np.argwhere(np.ones(grid.shape, bool))).reshape(30, 30, 30, 3)
-    r = np.linalg.norm(centres, axis=-1)
-    fruit = r <= 0.03
-    rng = np.random.default_rng(0)
-    # a tangle: an 8 cm wide, 6 cm thick bunch through the fruit, thinned at random
-    tangle = (np.abs(centres[..., 2]) <= 0.03) & (np.abs(centres[..., 1]) <= 0.04)
-    tangle &= rng.random(grid.shape) < 0.7
-    tangle |= (np.abs(centres[..., 1]) < 0.005) & (np.abs(centres[..., 2]) < 0.005)  # a stem
-    grid.states[fruit | tangle] = OCCUPIED
-    sel = carved_voxels(grid, (np.zeros(3), 0.03 + 0.02, 0.03))
-    freed = np.zeros(grid.shape, bool)
-    freed[tuple(sel.T)] = True
-    ball = r <= 0.05 + 0.01
-    assert freed[tangle & ball].mean() > 0.9  # the leaves in the ball (bar loose islands)
-    assert not (freed & tangle & ~ball).any()
-    assert (freed | ~fruit).all()
-
-
 @pytest.mark.parametrize(
     "options", [{}, {"mode": "points"}, {"mode": "tip"}, {"rigid_only": True}], ids=str
 )
