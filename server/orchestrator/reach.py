@@ -170,7 +170,7 @@ async def _reach(ctx: JobContext, arm: ArmLink, scorer: Scorer | None, t0: float
     assert detection.target is not None
     target = np.asarray(detection.target.position, float)
     # the perceived surface (a touch goal lies inside it, so the tip stops short of the pose):
-    # a round goal's sphere, any other shape's nearest reconstructed point
+    # a round goal's sphere, an upright one's cylinder, any other's nearest reconstructed point
     surface_gap = perceived_gap(ended.p_tip, detection.target, ctx.request.goal)
     return ReachResult(
         reached=check.reached,

@@ -10,9 +10,9 @@ worker's `sight` verb finds the goal in both views and locates it from each by t
 silhouette (`workers.perception.sighting`). From the located centre c (B's, else F's) and the
 perceived radius R:
 
-- gap: the sensed end tip to the goal's surface, |p_tip - c| - R (a box, a cylinder or an
-  elongated goal: to the nearest of its reconstructed surface points), must be <= 1.5 cm (2 cm
-  less the estimate's error, `ESTIMATE_MARGIN_M`);
+- gap: the sensed end tip to the goal's surface, |p_tip - c| - R (an upright goal, a mug or a
+  box: to its perceived upright cylinder; an elongated one: to the nearest of its reconstructed
+  surface points), must be <= 1.5 cm (2 cm less the estimate's error, `ESTIMATE_MARGIN_M`);
 - seen: the goal is detected in F itself (at least `MIN_SEEN_PX`), or the goal sphere reaches
   into F's field of view (`in_view`; within about 1 cm of the surface F cannot show it).
 
@@ -116,11 +116,22 @@ def round_goal(goal: str) -> bool:
     return parse_query(goal).spec.shape in ("round", "any")
 
 
+def cylinder_gap(p: Array, centre: Array, radius: float, half_height: float) -> float:
+    """Distance (m, >= 0; 0 inside) from the point `p` (3,) m to the solid upright cylinder
+    about a vertical axis through `centre` (3,) m, of `radius` and `half_height` m."""
+    d = np.asarray(p, float) - np.asarray(centre, float)
+    out_xy = max(float(np.hypot(d[0], d[1])) - radius, 0.0)
+    out_z = max(abs(float(d[2])) - half_height, 0.0)
+    return float(np.hypot(out_xy, out_z))
+
+
 def perceived_gap(p_tip: Array, target: Target, goal: str) -> float:
     """The sensed tip `p_tip` (3,) m to the perceived goal's surface (m, >= 0): the sphere of
-    a round goal, the nearest of the `target`'s surface points for any other shape (the
-    sphere when it has none)."""
+    a round goal, the upright cylinder of an upright one (`Target.half_height`), the nearest
+    of the `target`'s surface points for any other shape (the sphere when it has none)."""
     p = np.asarray(p_tip, float)
+    if not round_goal(goal) and target.half_height is not None:
+        return cylinder_gap(p, np.asarray(target.position), target.radius, target.half_height)
     if not round_goal(goal) and target.surface:
         pts = np.asarray(target.surface, float)
         return float(np.min(np.linalg.norm(pts - p, axis=1)))
@@ -153,6 +164,7 @@ def assess(
     round_goal: bool = True,
     cameras: list[Array] | None = None,
     surface: Array | None = None,
+    half_height: float | None = None,
 ) -> Verdict:
     """The verdict from the sensed end tip position `p_tip` (3,) m, the end view `final`, the
     perceived goal `radius` m and the sightings of [F, B] (B may be absent or None).
@@ -163,9 +175,11 @@ def assess(
     goal's radius plus `BEARING_SLACK_M` of the `perceived` centre (3,) m, which is then the
     centre the gap is measured from (perception's multi-view location, confirmed in view); the
     ray starts at the sighting view's camera (`cameras`: the camera centres (3,) m of [F, B]).
-    Its gap is then the tip's distance to the nearest of its reconstructed `surface` points
-    (M, 3) m, which say where a box's face or a banana's side is (the enclosing sphere does
-    not); without them, to that sphere."""
+    Its gap is then the tip's distance to the goal's upright cylinder when perception located
+    it upright (`half_height` m, with `radius` its horizontal radius: a mug, a box; its
+    surface points cover only the sides the exploration saw, and the tip often meets another),
+    else to the nearest of its reconstructed `surface` points (M, 3) m, which say where a
+    banana's side is (the enclosing sphere does not); without them, to that sphere."""
     s_f = sightings[0] if sightings else None
     s_b = sightings[1] if len(sightings) > 1 else None
     source, centre = "none", None
@@ -197,7 +211,10 @@ def assess(
         return Verdict(False, why, evidence)
     gap = float(np.linalg.norm(np.asarray(p_tip, float) - centre)) - radius
     gap_to = "sphere"
-    if not round_goal and surface is not None and len(surface):
+    if not round_goal and half_height is not None:
+        gap = cylinder_gap(p_tip, centre, radius, half_height)
+        gap_to = "upright cylinder"
+    elif not round_goal and surface is not None and len(surface):
         pts = np.asarray(surface, float).reshape(-1, 3)
         gap = float(np.min(np.linalg.norm(pts - np.asarray(p_tip, float), axis=1)))
         gap_to = "surface points"
@@ -462,6 +479,7 @@ async def _check(
         round_goal=round_goal(ctx.request.goal),  # not a box, cylinder or elongated
         cameras=[v.T_world_cam[:3, 3] for v in views],
         surface=np.asarray(target.surface, float).reshape(-1, 3),
+        half_height=target.half_height,
     )
     verdict.evidence["back_route"] = how
     verdict.evidence["backoff_m"] = (

@@ -115,6 +115,43 @@ def silhouette_radius(view: CameraView, det: Detection2D, depth: float) -> float
     return float(r_px) * depth / float(view.K[0, 0])
 
 
+def silhouette_half_width(view: CameraView, det: Detection2D, centre: Array) -> float | None:
+    """An upright object's horizontal radius (m) from its mask's width across the image of the
+    world's vertical through `centre` (3,) world m, at that centre's depth: the upper quartile
+    of the mask's widths row by row along that vertical (occlusion and the mask's ragged bottom
+    only narrow rows; the top face's ellipse is as wide as the object). None when the mask
+    touches the image's border (cut off) or the centre is behind the camera."""
+    mask = det.mask
+    ys, xs = np.nonzero(mask)
+    H, W = mask.shape
+    if len(xs) < 20 or xs.min() == 0 or ys.min() == 0 or xs.max() == W - 1 or ys.max() == H - 1:
+        return None
+    R, t, K = view.T_world_cam[:3, :3], view.T_world_cam[:3, 3], view.K
+    ends = (np.asarray(centre, float) + np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.05]]) - t) @ R
+    if np.any(ends[:, 2] <= 1e-3):
+        return None
+    px = ends[:, :2] / ends[:, 2:] * np.array([K[0, 0], K[1, 1]]) + K[:2, 2]
+    up = px[1] - px[0]
+    if float(np.linalg.norm(up)) < 1e-6:  # looking straight down the vertical
+        return None
+    up /= np.linalg.norm(up)
+    rel = np.stack([xs, ys], axis=1) - px[0]
+    along = np.round(rel @ up).astype(np.int64)
+    across = rel @ np.array([-up[1], up[0]])
+    order = np.argsort(along, kind="stable")
+    rows, start = np.unique(along[order], return_index=True)
+    lo = np.minimum.reduceat(across[order], start)
+    hi = np.maximum.reduceat(across[order], start)
+    width = float(np.percentile(hi - lo + 1.0, 75)) if len(rows) >= 3 else 0.0
+    return 0.5 * width * float(ends[0, 2]) / float(K[0, 0]) if width > 0 else None
+
+
+def _upper_quartile(values: list[float]) -> float:
+    """The upper quartile of `values` (0 when there are none): occlusion narrows some views'
+    silhouettes, never widens them."""
+    return float(np.percentile(values, 75)) if values else 0.0
+
+
 def _centre(
     points: Array,
     scene_points: Array,
@@ -122,13 +159,15 @@ def _centre(
     seen_from: list[int],
     shape: str,
     radius: float,
+    width: float = 0.0,
 ) -> tuple[Array, float, float, float | None]:
     """Centre, radius (horizontal for upright objects), enclosing radius and half height (m;
     None unless upright) of an object
     from its visible surface points (N, 3) seen from `seen_from` views, given its silhouette
-    `radius` (m, 0 when unknown): a sphere fit for round categories, the top face over its
-    support for upright ones (cylinders, boxes), else the visible centroid pushed back along
-    the viewing direction by half the radius."""
+    `radius` (m, 0 when unknown) and, for a cylinder, the horizontal radius its silhouettes'
+    widths say (`width`, m, 0 when unknown): a sphere fit for round categories, the top face
+    over its support for upright ones (cylinders, boxes), else the visible centroid pushed
+    back along the viewing direction by half the radius."""
     core = largest_cluster(points)
     if len(core) > 20:  # trim the farthest 10 % (mask bleed)
         d = np.linalg.norm(core - np.median(core, axis=0), axis=1)
@@ -140,7 +179,7 @@ def _centre(
     if shape == "round" and len(core) >= 10:
         return round_centre(core, r, view_dir), r, r, None
     if shape in ("cylinder", "box", "disc"):
-        up = upright_centre(core, scene_points, r)
+        up = upright_centre(core, scene_points, r, width if shape == "cylinder" else 0.0)
         if up is not None:
             centre, r_xy, height = up
             return centre, r_xy, float(np.hypot(r_xy, 0.5 * height)), 0.5 * height
@@ -188,8 +227,15 @@ def locate(
                 np.median((vpts - views[vi].T_world_cam[:3, 3]) @ views[vi].T_world_cam[:3, 2])
             )
             sil = max(sil, silhouette_radius(views[vi], detections[vi][di], depth))
+        width = 0.0
+        if query.spec.shape == "cylinder":
+            widths = [
+                silhouette_half_width(views[vi], detections[vi][di], np.median(vpts, axis=0))
+                for vi, di, vpts, _ in (items[k] for k in members)
+            ]
+            width = _upper_quartile([w for w in widths if w is not None])
         centre, radius, size, half_height = _centre(
-            pts, cloud.points, views, seen, query.spec.shape, sil
+            pts, cloud.points, views, seen, query.spec.shape, sil, width
         )
         confirmed = len(seen) >= 3 and len(pts) >= 30
         if query.spec.shape == "round":

@@ -106,17 +106,18 @@ def _support_level(z: Array, min_count: int) -> float | None:
 
 
 def upright_centre(
-    points: Array, scene_points: Array, radius: float
+    points: Array, scene_points: Array, radius: float, width: float = 0.0
 ) -> tuple[Array, float, float] | None:
     """Centre (3,), horizontal radius (m) and height (m) of an upright object from its visible
     surface points (N, 3), or None when its top face is not seen.
 
     The axis passes through the centroid of the top face (points within `TOP_BAND` of the
-    highest); the radius is the top face's extent; the bottom is the support (`_support_level`)
-    of `scene_points` (M, 3) (the rest of the reconstruction) in a ring just outside the object
-    and below its top; else of those within `SUPPORT_RADIUS` (if at most four radii or 15 cm
-    down); else the lowest visible point of the object when its sides are seen; else a height
-    of twice the radius."""
+    highest); the radius is the top face's extent, or the silhouettes' half `width` (m, 0 when
+    unknown) when that is larger (a plain top face is matched only in part); the bottom is the
+    support (`_support_level`) of `scene_points` (M, 3) (the rest of the reconstruction) in a
+    ring just outside the object and below its top; else of those within `SUPPORT_RADIUS` (if
+    at most four radii or 15 cm down); else the lowest visible point of the object when its
+    sides are seen; else a height of twice the radius."""
     z = points[:, 2]
     z_top = float(np.percentile(z, 98))
     top = points[z >= z_top - TOP_BAND]
@@ -124,7 +125,7 @@ def upright_centre(
         return None
     axis = top[:, :2].mean(axis=0)
     r_top = float(np.percentile(np.linalg.norm(top[:, :2] - axis, axis=1), 95))
-    r = r_top if len(top) >= 30 else max(r_top, radius)
+    r = max(r_top if len(top) >= 30 else max(r_top, radius), width)
     lowest = float(np.percentile(z, 2))
     below = min(lowest, z_top - 0.02) + 0.005
     bottom = None

@@ -13,6 +13,7 @@ from server.orchestrator.verify import (
     SUCCESS_TOLERANCE_M,
     assess,
     backoff_actuation,
+    cylinder_gap,
     retreat_route,
 )
 from workers.perception.exploration import camera_of
@@ -226,3 +227,35 @@ def test_backing_off_from_the_end_judges_the_segment_where_its_tip_is_sensed():
     assert _clear_move(ctx, grid, goal, HOME, HOME)
     assert _clear_move(ctx, grid, goal, HOME, HOME, np.zeros(3))
     assert not _clear_move(ctx, grid, goal, HOME, HOME, 0.045 * side)
+
+
+def test_an_upright_goal_is_ranged_to_its_cylinder_not_its_seen_side():
+    """A mug the exploration saw from the far side, met by the tip on the near one: the
+    nearest of its reconstructed points is 9 cm away, its perceived cylinder 1 cm: DONE,
+    ranged to the cylinder; 2 cm off the cylinder: refused."""
+    back = CAM_AT - np.array([0.05, 0.0, 0.0])
+    radius, half_height = 0.04, 0.05
+    far = np.stack([np.full(21, radius), np.linspace(-0.03, 0.03, 21), np.zeros(21)], 1)
+    for off, reached in ((0.01, True), (0.02, False)):
+        axis = TIP + np.array([radius + off, 0.0, 0.0])  # the mug stands ahead of the tip
+        v = assess(
+            TIP,
+            end_view(CAM_AT),
+            radius,
+            [None, sighting(1, axis)],
+            perceived=axis,
+            round_goal=False,
+            cameras=[CAM_AT, back],
+            surface=axis + far,
+            half_height=half_height,
+        )
+        assert v.evidence["gap_to"] == "upright cylinder"
+        assert abs(v.evidence["surface_gap_m"] - off) < 1e-9
+        assert v.reached is reached, v.reason
+
+
+def test_the_cylinder_gap_is_zero_inside_and_euclidean_past_the_rim():
+    c = np.array([0.8, 0.0, 0.05])
+    for off, gap in (((0.01, 0.0, 0.02), 0.0), ((0.07, 0.0, 0.0), 0.03), ((0.0, 0.0, 0.09), 0.04)):
+        assert abs(cylinder_gap(c + np.array(off), c, 0.04, 0.05) - gap) < 1e-12
+    assert abs(cylinder_gap(c + np.array([0.07, 0.0, 0.09]), c, 0.04, 0.05) - 0.05) < 1e-12
