@@ -77,13 +77,30 @@ def _joint_fit(rays: list[SilhouetteRay], x0: Array, r0: float) -> tuple[Array, 
     silhouette's: least squares over lateral ray distances and radius residuals (m, the latter
     weighted by `SIZE_WEIGHT`)."""
 
-    def residuals(p: Array) -> Array:
-        c, r = p[:3], p[3]
-        lateral = [ray_distance(c, ray) for ray in rays]
-        size = [SIZE_WEIGHT * (_radius_at(c, ray) - r) for ray in rays]
-        return np.array(lateral + size)
+    origins = np.array([ray.origin for ray in rays], dtype=float)  # (n, 3)
+    dirs = np.array([ray.direction for ray in rays], dtype=float)  # (n, 3)
+    sin_alpha = np.sin([ray.alpha for ray in rays])  # (n,)
+    n = len(rays)
 
-    sol = least_squares(residuals, np.r_[x0, r0], method="lm", max_nfev=200)
+    def parts(p: Array) -> tuple[Array, Array, Array, Array]:
+        rel = p[:3] - origins
+        lateral = rel - np.einsum("ij,ij->i", rel, dirs)[:, None] * dirs
+        return rel, np.linalg.norm(rel, axis=1), lateral, np.linalg.norm(lateral, axis=1)
+
+    def residuals(p: Array) -> Array:
+        _, dist, _, lat = parts(p)
+        return np.r_[lat, SIZE_WEIGHT * (dist * sin_alpha - p[3])]
+
+    def jacobian(p: Array) -> Array:
+        # d|P (c - o)|/dc = P (c - o) / |.|; d(|c - o| sin a - r)/dc = sin a (c - o) / |c - o|
+        rel, dist, lateral, lat = parts(p)
+        J = np.zeros((2 * n, 4))
+        J[:n, :3] = lateral / np.maximum(lat, 1e-12)[:, None]
+        J[n:, :3] = SIZE_WEIGHT * sin_alpha[:, None] * rel / np.maximum(dist, 1e-12)[:, None]
+        J[n:, 3] = -SIZE_WEIGHT
+        return J
+
+    sol = least_squares(residuals, np.r_[x0, r0], jac=jacobian, method="lm", max_nfev=200)
     return np.asarray(sol.x[:3], dtype=float), float(sol.x[3])
 
 

@@ -5,11 +5,20 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import least_squares
 
 from hyreach import DEFAULT_ARM
 from hyreach.se3 import Array
 from hyreach.state import CameraView
-from workers.perception.silhouettes import silhouette_ray, sphere_from_silhouettes
+from workers.perception.silhouettes import (
+    SIZE_WEIGHT,
+    SilhouetteRay,
+    _joint_fit,
+    closest_point,
+    ray_distance,
+    silhouette_ray,
+    sphere_from_silhouettes,
+)
 
 from .synthetic import detection, look_at
 
@@ -68,3 +77,34 @@ def test_no_agreement_gives_none() -> None:
     ray = silhouette_ray(view(T), detection(sphere_mask(T, centre, 0.03)))
     assert ray is not None
     assert sphere_from_silhouettes([ray]) is None
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(2, 6),
+    noise=st.floats(0.0, 0.01),
+)
+def test_the_joint_fit_with_its_jacobian_finds_the_numeric_jacobians_sphere(seed, n, noise):
+    """`_joint_fit`'s analytic Jacobian lands where least squares with a numeric one does
+    (rays from random cameras at a sphere, their directions and sizes perturbed)."""
+    g = np.random.default_rng(seed)
+    centre, radius = np.array([0.8, 0.0, 0.2]), 0.035
+    rays = []
+    for _ in range(n):
+        origin = centre + g.normal(0, 1, 3) / 3 + np.array([-0.3, 0.0, 0.1])
+        d = centre - origin + g.normal(0, noise, 3)
+        dist = float(np.linalg.norm(centre - origin))
+        alpha = float(np.arcsin(radius / dist)) * (1 + g.normal(0, noise))
+        rays.append(SilhouetteRay(origin, d / np.linalg.norm(d), alpha, 100.0))
+    x0 = closest_point(rays, [1.0] * n) + g.normal(0, 0.01, 3)
+    x, r = _joint_fit(rays, x0, radius * 1.2)
+
+    def residuals(p: Array) -> Array:
+        lateral = [ray_distance(p[:3], q) for q in rays]
+        size = [np.linalg.norm(p[:3] - q.origin) * np.sin(q.alpha) - p[3] for q in rays]
+        return np.array(lateral + [SIZE_WEIGHT * s for s in size])
+
+    ref = least_squares(residuals, np.r_[x0, radius * 1.2], method="lm", max_nfev=2000).x
+    cost = float(np.sum(residuals(np.r_[x, r]) ** 2))
+    assert cost <= 1.001 * float(np.sum(residuals(ref) ** 2)) + 1e-9
