@@ -6,7 +6,11 @@ and stops them all (SIGINT, then SIGKILL after a grace period).
 Logs: each child's stdout and stderr go to `<log_dir>/<name>.log`, its JSON lines
 (`workers.runtime.logs`) to `<log_dir>/<name>.jsonl` (children get `HYREACH_LOG_DIR`); both
 start empty with the stack and a restarted child appends. The supervisor's own events
-(`child.started`, `child.exited`, `stack.ready`, `stack.stopped`) are logged too."""
+(`child.started`, `child.exited`, `stack.ready`, `stack.stopped`) are logged too.
+
+Threads: every child's math libraries get `StackSpec.threads` threads (one by default,
+`child_environment`): the children share the cores, and OpenBLAS spreading a (77,000, 3) by
+(3, 3) product over both cores of a busy 2-core machine took 50 ms where one thread took 9."""
 
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ import subprocess
 import sys
 import time
 import urllib.request
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,6 +73,15 @@ class StackSpec(BaseModel):
     expose_truth: bool = False
     max_restarts: int = Field(3, ge=0, description="restarts of one child within the window")
     restart_window_s: float = Field(60.0, gt=0)
+    threads: int = Field(
+        1,
+        ge=1,
+        le=256,
+        description="math-library threads per child (OpenBLAS, OpenMP, MKL, torch, numba): "
+        "the children share the machine's cores, and a library that spreads a small product "
+        "over every core waits on the other children; a variable already set in the "
+        "environment wins",
+    )
 
     def arm_nodes(self) -> tuple[ArmSpec, ...]:
         return self.arms or (ArmSpec(id=self.arm_id, backend=self.backend),)
@@ -80,6 +93,25 @@ class StackSpec(BaseModel):
     @property
     def url(self) -> str:
         return f"http://127.0.0.1:{self.http_port}"
+
+
+THREAD_VARIABLES = (
+    "OPENBLAS_NUM_THREADS",
+    "OMP_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "NUMBA_NUM_THREADS",
+)
+
+
+def child_environment(
+    spec: StackSpec, extra: dict[str, str], parent: Mapping[str, str] | None = None
+) -> dict[str, str]:
+    """The environment of a child: the `parent`'s (this process's by default), each of
+    `THREAD_VARIABLES` it does not set at `spec.threads`, the log directory, then `extra`."""
+    base = dict(os.environ if parent is None else parent)
+    for name in THREAD_VARIABLES:
+        base.setdefault(name, str(spec.threads))
+    return {**base, logs.LOG_DIR_ENV: str(spec.log_dir.resolve()), **extra}
 
 
 @dataclass
@@ -119,7 +151,7 @@ class Stack:
                 stdout=out,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
-                env={**os.environ, logs.LOG_DIR_ENV: str(self.spec.log_dir.resolve()), **env},
+                env=child_environment(self.spec, env),
                 start_new_session=True,  # Ctrl-C reaches the supervisor, which stops each child
             )
 

@@ -77,13 +77,47 @@ def _scene(args: argparse.Namespace) -> tuple[str, tuple[Path, ...]]:
     return names[0], catalog.dirs
 
 
+# StackSpec fields and the `hyreach serve` flags that set them, for error messages
+SPEC_FLAGS = {
+    "hub_port": "--hub-port",
+    "http_port": "--port",
+    "api_key": "--api-key (or HYREACH_API_KEY)",
+    "db_path": "--db",
+    "perception": "--perception",
+    "planning": "--planning",
+    "control": "--control",
+    "log_dir": "--logs",
+    "max_restarts": "--max-restarts",
+    "restart_window_s": "--restart-window",
+    "threads": "--threads",
+}
+
+
+def _spec(**fields: Any) -> Any:
+    """The `StackSpec` of these fields; a value it refuses is a `ConfigError` naming the flag
+    (one line, not a validation traceback)."""
+    from pydantic import ValidationError
+
+    from hyreach.errors import ConfigError
+    from server.stack import StackSpec
+
+    try:
+        return StackSpec(**fields)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = str(err["loc"][0]) if err["loc"] else ""
+        flag = SPEC_FLAGS.get(field, field)
+        got = "" if field == "api_key" else f" (got {err.get('input')!r})"  # never echo a key
+        raise ConfigError(f"{flag}: {err['msg']}{got}") from None
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
-    from server.stack import Stack, StackSpec
+    from server.stack import Stack
     from workers.runtime.logs import configure_logging
 
     scene, scenes_dirs = _scene(args)
     key = args.api_key or os.environ.get("HYREACH_API_KEY") or secrets.token_urlsafe(24)
-    spec = StackSpec(
+    spec = _spec(
         hub_port=args.hub_port,
         http_port=args.port,
         api_key=key,
@@ -98,6 +132,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         expose_truth=args.expose_truth,
         max_restarts=args.max_restarts,
         restart_window_s=args.restart_window,
+        threads=args.threads,
     )
     # the supervisor's own events; its stderr keeps only the one-line reports
     (spec.log_dir / "serve.jsonl").unlink(missing_ok=True)  # every log starts with the stack
@@ -174,6 +209,13 @@ def add_parsers(sub: Any) -> None:
         help="restarts of one dead child within --restart-window; one more death stops the stack",
     )
     s.add_argument("--restart-window", type=float, default=60.0, help="s")
+    s.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="math-library threads per child process (BLAS, OpenMP, torch); default 1: the "
+        "children share the cores (OPENBLAS_NUM_THREADS etc. set in the environment win)",
+    )
     s.add_argument("--reach", default=None, metavar="TEXT", help="run this reach, print, stop")
     s.add_argument(
         "--scenes-dir",

@@ -1,6 +1,7 @@
 """`hyreach serve` as a real process tree (hub, gateway, a planning worker, a rigid-only arm):
 every process listens on loopback only, and the supervisor notices a dead child, reports it,
-restarts it, and past its restart bound stops the stack and exits non-zero with the reason."""
+restarts it, and past its restart bound stops the stack and exits non-zero with the reason. A
+bad flag is one line naming it, before anything starts."""
 
 from __future__ import annotations
 
@@ -19,6 +20,8 @@ from pathlib import Path
 import httpx
 import psutil
 import pytest
+
+from clients.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[2]
 KEY = "test-key-0123456789"
@@ -174,3 +177,23 @@ def test_a_dead_child_is_restarted_until_the_bound(serve: Serve) -> None:
     assert "planning-p1 exited 4 times within 60 s" in log, log
     assert sum("planning-p1" in ln and "exited with" in ln for ln in log.splitlines()) == 4, log
     assert not [p for p in serve.seen if p.is_running()]  # the whole stack stopped
+
+
+@pytest.mark.parametrize(
+    ("flags", "says"),
+    [
+        (["--threads", "0"], "--threads: Input should be greater than or equal to 1 (got 0)"),
+        (["--port", "70000"], "--port: Input should be less than or equal to 65535 (got 70000)"),
+        (["--restart-window", "0"], "--restart-window: Input should be greater than 0"),
+        (["--api-key", "secret"], "--api-key (or HYREACH_API_KEY): String should have at least"),
+    ],
+)
+def test_a_bad_serve_flag_is_one_line_naming_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], flags: list[str], says: str
+) -> None:
+    logs = tmp_path / "logs"
+    assert main(["serve", *flags, "--logs", str(logs)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith(f"hyreach: error: {says}"), err
+    assert "secret" not in err  # a refused key is never echoed
+    assert not logs.exists()  # nothing was started
