@@ -9,8 +9,9 @@ start empty with the stack and a restarted child appends. The supervisor's own e
 (`child.started`, `child.exited`, `stack.ready`, `stack.stopped`) are logged too.
 
 Threads: every child's math libraries get `StackSpec.threads` threads (one by default,
-`child_environment`): the children share the cores, and OpenBLAS spreading a (77,000, 3) by
-(3, 3) product over both cores of a busy 2-core machine took 50 ms where one thread took 9."""
+`child_environment`): the children share the cores, and a library that spreads each small
+product over every core makes the children wait on each other when they compute at once
+(docs/BENCHMARKS.md, "Math-library threads per child")."""
 
 from __future__ import annotations
 
