@@ -597,16 +597,20 @@ async function stop() {
 }
 
 // ------------------------------------------------------------------------------ history
+let historyRequest = 0; // the latest history request: an older one's late reply is dropped
+
 async function loadHistory() {
+  const mine = ++historyRequest;
   const state = $("h-state").value;
   const q = `/reach?offset=${historyOffset}&limit=${PAGE}${state ? `&state=${state}` : ""}`;
   let pageData;
   try {
     pageData = await call("GET", q);
   } catch (e) {
-    $("h-page").textContent = e.detail ?? e.message;
+    if (mine === historyRequest) $("h-page").textContent = e.detail ?? e.message;
     return;
   }
+  if (mine !== historyRequest) return; // a newer request (another filter or page) owns the list
   const body = $("history").querySelector("tbody");
   body.replaceChildren();
   for (const j of pageData.items) {

@@ -187,7 +187,9 @@ def test_reach_watch_reload_stop_and_replay(browser, stack: Stack, shots: Path) 
     # the history, filtered by state, reopens the first job with its full replay
     page.select_option("#h-state", "CANCELLED")
     page.wait_for_selector(f'#history tr[data-job="{second}"]')
-    assert page.locator(f'#history tr[data-job="{job}"]').count() == 0
+    # the filtered list replaces the rows once its request returns: wait for the first to go
+    page.wait_for_selector(f'#history tr[data-job="{job}"]', state="detached", timeout=20_000)
+    assert page.locator(f'#history tr[data-job="{second}"]').count() == 1
     page.select_option("#h-state", "")
     page.wait_for_selector(f'#history tr[data-job="{job}"]')
     page.locator(f'#history tr[data-job="{job}"] button').click()
