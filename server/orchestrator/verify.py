@@ -57,6 +57,11 @@ BACKOFFS_M = (BACKOFF_M, 0.035, 0.025)  # tried in turn until the move is clear 
 MAX_BACKOFF_JOINT_RAD = 0.5  # rad: a back-off needing more is near a singularity; skipped
 BEARING_SLACK_M = 0.015  # m beyond the radius: a non-round goal's sighting ray to its centre
 LOOK_MIN_DEG = 8.0  # view B is turned towards the goal when it looks farther from it than this
+# rad of joint motion per rad of look a turn towards the goal may take (at least
+# MAX_BACKOFF_JOINT_RAD): the camera turns about its own centre, 25 cm ahead of the wrist, so
+# the arm swings by more than the look (from home 2.2 x for a turn sideways, 2.6 x upwards;
+# the final checks of the built-in scenes' development split 1.0-1.75 x); more is a wrist flip
+TURN_PER_LOOK = 2.7
 MIN_SEEN_PX = 50  # goal pixels for "detected in F" (the truth's visibility threshold)
 
 
@@ -413,6 +418,13 @@ def retreat_route(retreat: Array, centre: Array, radius: float) -> list[Array]:
     return route
 
 
+def turn_allowed(angle_deg: float, turn_rad: float) -> bool:
+    """Whether a turn of the camera by `angle_deg` that moves some joint by `turn_rad` may be
+    made: at most `TURN_PER_LOOK` times the look's angle, and never refused under
+    `MAX_BACKOFF_JOINT_RAD`."""
+    return turn_rad <= max(MAX_BACKOFF_JOINT_RAD, TURN_PER_LOOK * np.radians(angle_deg))
+
+
 def _look_at_goal(
     ctx: JobContext,
     grid: OccupancyGrid | None,
@@ -421,8 +433,9 @@ def _look_at_goal(
     shift: Array | None = None,
 ) -> tuple[Array | None, str]:
     """Actuations (9,) that turn the camera at `u` (9,) towards the perceived goal, keeping its
-    position (the joints only), when it looks more than `LOOK_MIN_DEG` away from it and the move
-    is clear in `grid` (the soft segment displaced by `shift`, see `_clear_move`); else None
+    position (the joints only), when it looks more than `LOOK_MIN_DEG` away from it, the turn's
+    joint motion suits its angle (`turn_allowed`) and the move is clear in `grid` (the soft
+    segment displaced by `shift`, see `_clear_move`; not checked without a grid); else None
     (a path's earlier configurations look along the path). With what was done or why not (for
     the evidence)."""
     T = camera_of(u, DEFAULT_ARM)[0]
@@ -432,7 +445,7 @@ def _look_at_goal(
         return None, f"facing the goal ({angle:.0f} deg off)"
     turned, residual = look_ik(u, T[:3, 3], np.asarray(target.position, float), DEFAULT_ARM)
     turn = float(np.abs(turned - u)[:N_JOINTS].max())
-    if residual > 0.01 or turn > MAX_BACKOFF_JOINT_RAD:
+    if residual > 0.01 or not turn_allowed(angle, turn):
         return None, f"{angle:.0f} deg off, no turn (residual {residual:.3f}, {turn:.2f} rad)"
     if grid is not None and not _clear_move(ctx, grid, target, u, turned, shift):
         return None, f"{angle:.0f} deg off, the turn is not clear in the grid"

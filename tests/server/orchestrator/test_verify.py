@@ -2,6 +2,7 @@
 end tip and the goal's sightings, and the back-off motion's kinematics."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -11,12 +12,15 @@ from hyreach.state import CameraView
 from server.orchestrator.verify import (
     BACKOFF_M,
     SUCCESS_TOLERANCE_M,
+    _look_at_goal,
     assess,
     backoff_actuation,
     cylinder_gap,
     retreat_route,
+    turn_allowed,
 )
 from workers.perception.exploration import camera_of
+from workers.perception.messages import Target
 from workers.perception.sight_messages import ViewSighting
 
 CAM = DEFAULT_ARM.camera
@@ -259,3 +263,31 @@ def test_the_cylinder_gap_is_zero_inside_and_euclidean_past_the_rim():
     for off, gap in (((0.01, 0.0, 0.02), 0.0), ((0.07, 0.0, 0.0), 0.03), ((0.0, 0.0, 0.09), 0.04)):
         assert abs(cylinder_gap(c + np.array(off), c, 0.04, 0.05) - gap) < 1e-12
     assert abs(cylinder_gap(c + np.array([0.07, 0.0, 0.09]), c, 0.04, 0.05) - 0.05) < 1e-12
+
+
+def test_a_turn_to_face_the_goal_may_move_the_joints_about_as_far_as_the_camera_turns():
+    assert turn_allowed(60.0, 0.67)  # obstacle 1003's back-off view, refused at 0.5 rad before
+    assert turn_allowed(36.0, 1.07)
+    assert turn_allowed(10.0, 0.45)  # small turns keep the old bound
+    assert not turn_allowed(10.0, 0.6)  # a joint swinging far for a small look: a wrist flip
+    assert not turn_allowed(60.0, 3.0)
+
+
+@pytest.mark.parametrize("off_deg", [30.0, 60.0])
+def test_view_b_turns_to_a_goal_far_off_its_axis(off_deg):
+    """From the home posture, a goal `off_deg` off the camera axis (10 cm away): the turned
+    camera keeps its place and faces it."""
+    T = camera_of(HOME[None], DEFAULT_ARM)[0]
+    side = np.cross(T[:3, 2], [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    a = np.radians(off_deg)
+    goal = T[:3, 3] + 0.1 * (np.cos(a) * T[:3, 2] + np.sin(a) * side)
+    target = Target(
+        label="apple", position=tuple(goal), radius=0.03, confidence=1, n_views=3, n_points=9
+    )
+    turned, how = _look_at_goal(None, None, target, HOME)  # type: ignore[arg-type]
+    assert turned is not None, how
+    T2 = camera_of(turned[None], DEFAULT_ARM)[0]
+    assert np.linalg.norm(T2[:3, 3] - T[:3, 3]) < 0.01
+    to_goal = (goal - T2[:3, 3]) / np.linalg.norm(goal - T2[:3, 3])
+    assert np.degrees(np.arccos(np.clip(T2[:3, 2] @ to_goal, -1, 1))) < 2.0
