@@ -310,16 +310,17 @@ def propose_objects(cloud: PointCloud) -> list[ObjectProposal]:
     idx = np.flatnonzero(candidate)
     if len(idx) < MIN_POINTS:
         return []
-    owner, n = colour_blobs(P[idx], cloud.colors[idx])
+    owner, _ = colour_blobs(P[idx], cloud.colors[idx])
+    order = np.argsort(owner, kind="stable")
+    starts = np.flatnonzero(np.r_[True, np.diff(owner[order]) != 0])
     out = []
-    for k in range(n):
-        mine = idx[owner == k]
+    for mine in np.split(idx[order], starts[1:]):
         if len(mine) < MIN_POINTS:
             continue
         pts = P[mine]
         if np.ptp(pts, axis=0).max() > MAX_EXTENT:
             continue
-        if any(np.all(np.abs((pts[:, :2] - a) @ n) <= WALL_HUG) for a, n in planes):
+        if any(np.all(np.abs((pts[:, :2] - at) @ normal) <= WALL_HUG) for at, normal in planes):
             continue  # a thin sliver along a wall: its noisier points
         bottom = float(np.percentile(pts[:, 2], 2))
         below = [lv for lv in levels if lv <= bottom + OFF_SUPPORT]
