@@ -179,7 +179,7 @@ def _centre(
     if shape == "round" and len(core) >= 10:
         return round_centre(core, r, view_dir), r, r, None
     if shape in ("cylinder", "box", "disc"):
-        up = upright_centre(core, scene_points, r, width if shape == "cylinder" else 0.0)
+        up = upright_centre(core, scene_points, r, width)
         if up is not None:
             centre, r_xy, height = up
             return centre, r_xy, float(np.hypot(r_xy, 0.5 * height)), 0.5 * height
