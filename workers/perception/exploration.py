@@ -12,6 +12,8 @@ a wider region by how many unknown grid cells they would see.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
@@ -67,32 +69,65 @@ def look_ik(
     damping: float = 0.05,
 ) -> tuple[Array, float]:
     """Joint angles putting the model camera at `position` (3,) m looking at `look_at` (3,) m,
-    starting from actuations `u0` (9,), the pressures kept: damped least squares on the six
-    joints with a finite-difference Jacobian, clipped to the joint limits. Returns the
-    actuations (9,) and the residual (m, with 1 rad of look error counted as 0.1 m)."""
-    u = np.asarray(u0, dtype=float).copy()
+    starting from actuations `u0` (9,), the pressures kept: `look_ik_batch` for one problem.
+    Returns the actuations (9,) and the residual (m, with 1 rad of look error counted as
+    0.1 m)."""
+    one = (np.asarray(x, dtype=float)[None] for x in (u0, position, look_at))
+    u, res = look_ik_batch(*one, arm, iterations, damping)
+    return u[0], float(res[0])
+
+
+def look_ik_batch(
+    u0: Array,
+    positions: Array,
+    looks: Array,
+    arm: ArmDescription,
+    iterations: int = 60,
+    damping: float = 0.05,
+) -> tuple[Array, Array]:
+    """`look_ik` for B problems at once: actuations (B, 9) from starts `u0` (B, 9) putting the
+    model camera at `positions` (B, 3) m looking at `looks` (B, 3) m, and their residuals (B,).
+    Damped least squares on the six joints with a finite-difference Jacobian, each step
+    clipped to 0.2 rad and the joints to their limits; a problem stops once its residual is
+    below 1e-4 (each problem's iterates are those it would have alone)."""
+    u = np.array(u0, dtype=float, copy=True)
+    positions, looks = np.asarray(positions, float), np.asarray(looks, float)
+    b = len(u)
     lo, hi = arm.actuation_lower[:N_JOINTS], arm.actuation_upper[:N_JOINTS]
     eps = 1e-5
+    offsets = np.vstack([np.zeros(N_JOINTS), np.eye(N_JOINTS) * eps])  # (7, 6)
+    reg = damping**2 * np.eye(2 * 3)
 
-    def residual(uu: Array) -> Array:
+    def residual(uu: Array, p: Array, look: Array) -> Array:
         T = camera_of(uu, arm)
-        p, z = T[:, :3, 3], T[:, :3, 2]
-        d = np.asarray(look_at) - p
+        c, z = T[:, :3, 3], T[:, :3, 2]
+        d = look - c
         d /= np.linalg.norm(d, axis=1, keepdims=True)
-        return np.concatenate([np.asarray(position) - p, 0.1 * (d - z)], axis=1)
+        return np.concatenate([p - c, 0.1 * (d - z)], axis=1)
 
-    err = residual(u)[0]
+    err = residual(u, positions, looks)
+    active = np.arange(b)
     for _ in range(iterations):
-        probe = np.repeat(u[None], N_JOINTS + 1, axis=0)
-        probe[1:, :N_JOINTS] += np.eye(N_JOINTS) * eps
-        r = residual(probe)
-        err = r[0]
-        if np.linalg.norm(err) < 1e-4:
+        if not len(active):
             break
-        J = -(r[1:] - r[0]).T / eps  # (6 residuals, 6 joints): d(-residual)/dq
-        step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(len(err)), err)
-        u[:N_JOINTS] = np.clip(u[:N_JOINTS] + np.clip(step, -0.2, 0.2), lo, hi)
-    return u, float(np.linalg.norm(err))
+        probe = np.repeat(u[active, None], N_JOINTS + 1, axis=1)  # (A, 7, 9)
+        probe[:, :, :N_JOINTS] += offsets
+        r = residual(
+            probe.reshape(-1, 9),
+            np.repeat(positions[active], N_JOINTS + 1, axis=0),
+            np.repeat(looks[active], N_JOINTS + 1, axis=0),
+        ).reshape(len(active), N_JOINTS + 1, 6)
+        err[active] = r[:, 0]
+        moving = np.linalg.norm(r[:, 0], axis=1) >= 1e-4
+        active, r = active[moving], r[moving]
+        if not len(active):
+            break
+        J = -np.swapaxes(r[:, 1:] - r[:, :1], 1, 2) / eps  # (A, 6 residuals, 6 joints)
+        e = r[:, 0]
+        lam = np.linalg.solve(J @ np.swapaxes(J, 1, 2) + reg, e[..., None])  # (A, 6, 1)
+        step = (np.swapaxes(J, 1, 2) @ lam)[..., 0]
+        u[active, :N_JOINTS] = np.clip(u[active, :N_JOINTS] + np.clip(step, -0.2, 0.2), lo, hi)
+    return u, np.linalg.norm(err, axis=1)
 
 
 def initial_viewpoints(
@@ -330,26 +365,32 @@ def next_best_views(
         else grid.centers(np.stack(np.unravel_index(np.flatnonzero(weight == 1.0), grid.shape), 1))
     )
     pool: list[tuple[Array, Array, Array]] = []
-    for attempt in range(candidates * 8):
-        if len(pool) == candidates:
-            break
-        p = c0 + rng.uniform(-1, 1, 3) * s.nbv_region
-        if np.linalg.norm(p - c0) > s.nbv_region or p[2] < s.min_height:
-            continue
-        if len(seen_cams) and np.min(np.linalg.norm(seen_cams - p, axis=1)) < 0.03:
-            continue
-        if len(occluded) and attempt % 2 == 0:
-            look = occluded[rng.integers(len(occluded))]
-            if not line_clear(grid, p, look):
+    attempts = iter(range(candidates * 8))
+    while len(pool) < candidates:
+        # the next `candidates` attempts' draws (in the order one at a time would make them),
+        # their IK solved as one batch, kept in order until the pool is full
+        drawn: list[tuple[Array, Array]] = []
+        for attempt in itertools.islice(attempts, candidates):
+            p = c0 + rng.uniform(-1, 1, 3) * s.nbv_region
+            if np.linalg.norm(p - c0) > s.nbv_region or p[2] < s.min_height:
                 continue
-        else:
-            look = looks[rng.integers(len(looks))]
-        u, res = look_ik(home, p, look, arm)
-        if res > 0.01 or not np.all((u >= arm.actuation_lower) & (u <= arm.actuation_upper)):
-            continue
-        if not safe.pose(u):
-            continue
-        pool.append((u, camera_of(u, arm)[0], look))
+            if len(seen_cams) and np.min(np.linalg.norm(seen_cams - p, axis=1)) < 0.03:
+                continue
+            if len(occluded) and attempt % 2 == 0:
+                look = occluded[rng.integers(len(occluded))]
+                if not line_clear(grid, p, look):
+                    continue
+            else:
+                look = looks[rng.integers(len(looks))]
+            drawn.append((p, look))
+        if not drawn:
+            break
+        at, towards = (np.array(x) for x in zip(*drawn, strict=True))
+        sols, res = look_ik_batch(np.repeat(home[None], len(at), axis=0), at, towards, arm)
+        within = np.all((sols >= arm.actuation_lower) & (sols <= arm.actuation_upper), axis=1)
+        for u, r, ok, look in zip(sols, res, within, towards, strict=True):
+            if len(pool) < candidates and r <= 0.01 and ok and safe.pose(u):
+                pool.append((u, camera_of(u, arm)[0], look))
     work = OccupancyGrid(grid.states.copy(), grid.origin, grid.voxel)
     chosen: list[Array] = []
     gains: list[float] = []

@@ -16,6 +16,8 @@ from workers.perception.exploration import (
     camera_of,
     initial_viewpoints,
     line_clear,
+    look_ik,
+    look_ik_batch,
     next_best_views,
     occlusion_weight,
 )
@@ -104,6 +106,27 @@ def _board_with_a_hole() -> OccupancyGrid:
     grid.states[board & ~hole] = OCCUPIED
     grid.states[c[..., 0] > 0.726] = UNKNOWN
     return grid
+
+
+def test_look_ik_batch_solves_each_problem_as_it_would_alone():
+    rng = np.random.default_rng(4)
+    c0 = camera_of(HOME, ARM)[0, :3, 3]
+    positions = c0 + rng.uniform(-0.2, 0.2, (12, 3))
+    looks = c0 + np.array([0.35, 0.0, 0.0]) + rng.uniform(-0.2, 0.2, (12, 3))
+    starts = np.repeat(HOME[None], 12, axis=0)
+    starts[6:, :5] += rng.normal(0.0, 0.3, (6, 5))  # some from elsewhere: different iterations
+    u, res = look_ik_batch(starts, positions, looks, ARM)
+    solo = [look_ik(a, p, q, ARM) for a, p, q in zip(starts, positions, looks, strict=True)]
+    assert np.array_equal(u, np.array([s[0] for s in solo]))
+    assert np.array_equal(res, [s[1] for s in solo])
+    ok = res < 1e-3
+    assert ok.sum() >= 6  # most are reachable from home's neighbourhood
+    T = camera_of(u[ok], ARM)
+    assert np.allclose(T[:, :3, 3], positions[ok], atol=2e-3)
+    sight = looks[ok] - T[:, :3, 3]
+    sight /= np.linalg.norm(sight, axis=1, keepdims=True)
+    assert np.all(np.einsum("bi,bi->b", sight, T[:, :3, 2]) > np.cos(0.02))
+    assert np.all((u >= ARM.actuation_lower) & (u <= ARM.actuation_upper))
 
 
 def test_line_clear_stops_at_occupied_voxels_only():
