@@ -72,8 +72,14 @@ def look_ik(
     starting from actuations `u0` (9,), the pressures kept: `look_ik_batch` for one problem.
     Returns the actuations (9,) and the residual (m, with 1 rad of look error counted as
     0.1 m)."""
-    one = (np.asarray(x, dtype=float)[None] for x in (u0, position, look_at))
-    u, res = look_ik_batch(*one, arm, iterations, damping)
+    u, res = look_ik_batch(
+        np.asarray(u0, dtype=float)[None],
+        np.asarray(position, dtype=float)[None],
+        np.asarray(look_at, dtype=float)[None],
+        arm,
+        iterations,
+        damping,
+    )
     return u[0], float(res[0])
 
 
