@@ -1,14 +1,17 @@
 """Perception's glue against its previous form, in one run (issue 20): the multi-view fusion
-(`workers.perception.fusion.fuse_views`) on the views one in-process perception run captured,
-and the goal's location (`localise.locate`) on them for reference.
+(`workers.perception.fusion.fuse_views`) and a round of next-best views
+(`exploration.next_best_views`, four views, no hint) on the views and grid one in-process
+perception run made, and the goal's location (`localise.locate`) on them for reference.
 
     python -m bench.perception_glue [--scene clutter] [--seed 1001] [--goal "green pear"]
         [--repeats 5] [--no-write]
 
 The peer is the same code with one change undone: projections multiply by the pose and
 intrinsics as strided slices and transposes, which numpy multiplies without BLAS
-(`fusion._dense` as the identity: the form before session 15). Both forms run on the same
-inputs; medians of `--repeats` runs and their ratio; the fused clouds are compared (identical).
+(`fusion._dense` as the identity: the form before session 15); the next-best views' candidate
+cameras solve their look IK one at a time (`exploration.look_ik_batch` called per candidate:
+the form before session 19). Both forms run on the same inputs; medians of `--repeats` runs and
+their ratio; the fused clouds and the chosen views are compared (identical).
 `locate` is timed as it is (its silhouette fits' finite-difference Jacobians are most of it: an
 analytic one halved it but moved holes centres by up to 1 mm, which changed two holes reaches;
 docs/RESULTS.md, session 15).
@@ -38,6 +41,27 @@ def _median_s(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
 
 
 @contextmanager
+def one_look_at_a_time() -> Iterator[None]:
+    """The next-best views' look IK as it was: each candidate camera solved alone."""
+    from workers.perception import exploration
+
+    batch = exploration.look_ik_batch
+
+    def alone(u0: Any, positions: Any, looks: Any, arm: Any) -> tuple[Any, Any]:
+        solved = [
+            batch(u0[i : i + 1], positions[i : i + 1], looks[i : i + 1], arm)
+            for i in range(len(u0))
+        ]
+        return np.concatenate([u for u, _ in solved]), np.concatenate([r for _, r in solved])
+
+    setattr(exploration, "look_ik_batch", alone)  # noqa: B010 (swapped for a run)
+    try:
+        yield
+    finally:
+        setattr(exploration, "look_ik_batch", batch)  # noqa: B010
+
+
+@contextmanager
 def strided_fusion() -> Iterator[None]:
     """The fusion as it was: no contiguous copies before the 3 x 3 products."""
     from workers.perception import fusion
@@ -59,10 +83,12 @@ def main() -> None:
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
 
+    from hyreach import DEFAULT_ARM
     from sim_backend.pybullet.backend import PyBulletArm
     from sim_backend.scenes import instantiate, load_scene
     from workers.perception.detection.detector import ColourShapeDetector
     from workers.perception.detection.query import parse_query
+    from workers.perception.exploration import next_best_views
     from workers.perception.fusion import fuse_pairs, fuse_views
     from workers.perception.localise import locate
     from workers.perception.pipeline import perceive
@@ -89,9 +115,17 @@ def main() -> None:
     def find() -> Any:
         return locate(query, views, detections, run.cloud)
 
+    home = np.asarray(inst.scene.home, dtype=float)
+
+    def look_again() -> Any:
+        return next_best_views(run.grid, home, run.visited, DEFAULT_ARM, 4)
+
     new_f, cloud_new = _median_s(fuse, args.repeats)
     with strided_fusion():
         old_f, cloud_old = _median_s(fuse, args.repeats)
+    new_n, views_new = _median_s(look_again, args.repeats)
+    with one_look_at_a_time():
+        old_n, views_old = _median_s(look_again, args.repeats)
     loc_s, located = _median_s(find, args.repeats)
     same_cloud = bool(
         np.array_equal(cloud_new.points, cloud_old.points)
@@ -100,6 +134,13 @@ def main() -> None:
     )
     rows = [
         ("fuse_views", old_f, new_f, f"clouds identical: {same_cloud} ({len(cloud_new)} points)"),
+        (
+            "next_best_views",
+            old_n,
+            new_n,
+            f"views identical: {bool(np.array_equal(views_new[0], views_old[0]))} "
+            f"({len(views_new[0])} views)",
+        ),
     ]
     body = [
         "## Perception glue against its previous form (issue 20)",

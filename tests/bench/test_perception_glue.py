@@ -29,3 +29,23 @@ def test_the_strided_projection_is_the_same_projection():
     assert fusion._dense(view.K.T).flags.c_contiguous  # restored
     for a, b in zip(now, then, strict=True):
         assert np.allclose(a, b, rtol=0, atol=1e-9)
+
+
+def test_one_look_at_a_time_solves_the_same_problems_alone():
+    from bench.perception_glue import one_look_at_a_time
+    from hyreach import DEFAULT_ARM
+    from workers.perception import exploration
+
+    home = np.array([2.6138, -2.1062, 2.3391, -2.7852, -1.1268, 0, 0, 0, 0])
+    c0 = exploration.camera_of(home, DEFAULT_ARM)[0, :3, 3]
+    rng = np.random.default_rng(2)
+    at = c0 + rng.uniform(-0.15, 0.15, (5, 3))
+    towards = c0 + np.array([0.35, 0.0, 0.0]) + rng.uniform(-0.1, 0.1, (5, 3))
+    starts = np.repeat(home[None], 5, axis=0)
+    batch = exploration.look_ik_batch
+    together = batch(starts, at, towards, DEFAULT_ARM)
+    with one_look_at_a_time():
+        assert exploration.look_ik_batch is not batch
+        alone = exploration.look_ik_batch(starts, at, towards, DEFAULT_ARM)
+    assert exploration.look_ik_batch is batch  # restored
+    assert np.array_equal(together[0], alone[0]) and np.array_equal(together[1], alone[1])
