@@ -315,13 +315,17 @@ def _clear_move(
     (`job_checker`), certified along the edge by the planner's own checker; with `shift` (3,)
     m, the sensed tip less the model's at `u_from`, the soft segment judged displaced by it
     (`FeasibilityChecker.check_displaced`, as the closed loop's grid guard judges it) at 17
-    configurations along the move."""
+    configurations along the move, against the needs a certified edge keeps all along it (the
+    motion margin left out: the closed loop's last corrections may leave the end pose inside
+    the margin, as close as the planner's own edges come, and a back-off from there is refused
+    otherwise)."""
     checker = job_checker(ctx, grid, target)
     if shift is None:
         ok, _ = checker.edges(u_from[None], u_to[None], np.array([16]))
         return bool(ok[0])
     t = np.linspace(0.0, 1.0, 17)[:, None]
-    return bool(checker.check_displaced(u_from + t * (u_to - u_from), shift).feasible.all())
+    path = u_from + t * (u_to - u_from)
+    return bool(checker.check_displaced(path, shift, margin=False).feasible.all())
 
 
 def _straight_back(

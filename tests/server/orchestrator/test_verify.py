@@ -233,6 +233,42 @@ def test_backing_off_from_the_end_judges_the_segment_where_its_tip_is_sensed():
     assert not _clear_move(ctx, grid, goal, HOME, HOME, 0.045 * side)
 
 
+def test_a_back_off_may_start_inside_the_motion_margin():
+    """The closed loop's last corrections can leave the end pose nearer an obstacle than the
+    planner's motion margin, though clear by the needs a certified edge keeps: a move from
+    there is judged by those needs (the base turning the elbow towards a block in small steps
+    passes through poses inside the margin but not inside the needs), and refused once the
+    pose is inside them."""
+    from types import SimpleNamespace
+
+    from hyreach.backbone import rigid_polyline
+    from hyreach.scene.schema import Box
+    from server.orchestrator.verify import _clear_move, job_checker
+    from server.schemas import ReachOptions
+    from sim_backend.ground_truth_grid import voxelise
+
+    elbow = rigid_polyline(HOME[None], DEFAULT_ARM)[0, 2]
+    turn = np.radians(60.0)  # the block where the elbow is after the base turns this far
+    c, s_ = np.cos(turn), np.sin(turn)
+    at = (c * elbow[0] - s_ * elbow[1], s_ * elbow[0] + c * elbow[1], elbow[2])
+    table = Box(name="table", position=(0.45, 0.0, -0.02), size=(1.5, 1.2, 0.04))
+    grid = voxelise([table, Box(name="b", position=at, size=(0.06, 0.06, 0.06))])
+    goal = Target(label="g", position=(0.2, 0.4, 0.1), radius=0.03, confidence=1.0, n_views=2,
+                  n_points=10)  # fmt: skip
+    ctx = SimpleNamespace(request=SimpleNamespace(options=ReachOptions()), memo={}, job_id="t")
+    checker = job_checker(ctx, grid, goal)
+    seen = {"clear": 0, "margin only": 0, "inside the needs": 0}
+    for step in np.arange(0.0, turn, 0.002):  # the base turns the elbow towards the block
+        u = HOME.copy()
+        u[0] += step
+        margined = bool(checker.check(u[None]).feasible[0])
+        plain = bool(checker.check(u[None], margin=False).feasible[0])
+        assert margined <= plain
+        assert _clear_move(ctx, grid, goal, u, u, np.zeros(3)) == plain
+        seen["clear" if margined else "margin only" if plain else "inside the needs"] += 1
+    assert all(seen.values()), seen
+
+
 def test_an_upright_goal_is_ranged_to_its_cylinder_not_its_seen_side():
     """A mug the exploration saw from the far side, met by the tip on the near one: the
     nearest of its reconstructed points is 9 cm away, its perceived cylinder 1 cm: DONE,
