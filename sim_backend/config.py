@@ -51,12 +51,13 @@ class PyBulletConfig(BaseModel):
     settle_time: float = Field(0.05, gt=0, description="s of calm needed to call it settled")
     max_time: float = Field(6.0, gt=0, description="simulated-time budget per actuate call, s")
     joint_profile: Literal["target", "min-jerk"] = Field(
-        "target",
-        description="how the rigid joints are driven to a command: 'target' sets the end "
-        "position, each joint's speed capped so all arrive together (the PD motors overshoot: "
-        "the shoulder by 3 deg on a 4 deg move); 'min-jerk' feeds a setpoint along the straight "
-        "joint-space line every physics step, as a UR controller does (no overshoot; see "
-        "docs/RESULTS.md, session 11, before making it the default)",
+        "min-jerk",
+        description="how the rigid joints are driven to a command: 'min-jerk' (the default) "
+        "feeds a setpoint along the straight joint-space line every physics step, as a UR "
+        "controller does (no overshoot: the arm stays on the line the planner checked); "
+        "'target' sets the end position, each joint's speed capped so all arrive together "
+        "(the PD motors overshoot: the shoulder by 3 deg on a 4 deg move, the forearm 4 cm off "
+        "the line; docs/RESULTS.md, sessions 11 and 19)",
     )
     joint_acceleration: float = Field(
         10.0,

@@ -1,11 +1,12 @@
 """The PyBullet emulation of the hybrid arm (headless, DIRECT mode).
 
-The rigid joints are position-controlled, every joint's speed capped so that all arrive
-together (about a straight line in joint space, as `movej` moves a UR arm), the slowest at its
-limit; the PD motors overshoot on the way (the shoulder by 3 degrees on a 4 degree move, the
-forearm 4 cm off the line). `PyBulletConfig.joint_profile = "min-jerk"` feeds instead a
-setpoint along the straight line every physics step (a minimum-jerk profile within the joints'
-velocity limits and a peak acceleration), as a UR controller does: no overshoot.
+The rigid joints are position-controlled. By default (`PyBulletConfig.joint_profile =
+"min-jerk"`) each gets a setpoint along the straight joint-space line every physics step (a
+minimum-jerk profile within the joints' velocity limits and a peak acceleration), as a UR
+controller does: the arm stays on the line the planner checked. `"target"` commands the end
+position instead, every joint's speed capped so that all arrive together (about a straight line
+in joint space); its PD motors overshoot on the way (the shoulder by 3 degrees on a 4 degree
+move, the forearm 4 cm off the line).
 The soft segment is a chain of short links (see `sim_backend.pybullet.urdf`) whose joints carry
 a stiffening torsional spring, damping and the chambers' bending moment each physics step;
 gravity and contacts shape it, so it departs from the constant-curvature model just as hardware
