@@ -205,8 +205,8 @@ def test_replay_first_paint_and_tablet_width(browser, stack: Stack, shots: Path)
     times are printed (bench.operator_page measures them for docs/BENCHMARKS.md)."""
     with stack_client(stack) as http:
         done = http.get("/reach", params={"state": "DONE"}).json()["items"]
-        ended = done or http.get("/reach").json()["items"]
-    assert ended, "the previous test's reach is missing"
+        ended = done or http.get("/reach", params={"state": "FAILED"}).json()["items"]
+    assert ended, "the previous test's reach is missing"  # (the stopped one has no 3-D view)
     job = ended[0]["id"]
     ctx, page, console = open_page(browser, stack, width=800, height=1180)
     sign_in(page, stack)

@@ -81,6 +81,9 @@ def test_an_upright_goal_is_a_cylinder_and_no_candidate_is_inside_it(open_run):
     extra, _ = region_goals(list(reply.candidates))
     assert extra
     deepest = max(_inside_mug_cm(g.position, truth["blue mug"]) for g in extra)
-    assert deepest < 0.8, deepest  # on the sphere of its horizontal radius: 1.2 cm inside
+    # on the perceived cylinder, so no deeper in the true mug than its axis is off (1.0 cm
+    # here); on the sphere of its horizontal radius they were 1.2 cm inside beyond that
+    axis_off_cm = 100 * np.hypot(*(np.asarray(t.position)[:2] - truth["blue mug"][:2]))
+    assert deepest < min(axis_off_cm + 0.1, 1.2), (deepest, axis_off_cm)
     above = [g for g in extra if g.approach[2] < -0.9]
     assert above and all(g.position[2] > truth["blue mug"][2] + 0.05 for g in above)
