@@ -122,10 +122,10 @@ def _tracked(arm: PyBulletArm, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray
 
 @pytest.mark.parametrize("profile", ["target", "min-jerk"])
 def test_how_far_a_small_move_strays_from_the_straight_joint_space_line(profile):
-    """A small move (4 degrees of shoulder, a plan's step): under `min-jerk` setpoints (the default) no joint
-    strays 2 mrad from the straight line to the target (what the planner checks) nor goes past
-    it; driven at the target alone (`target`) the shoulder overshoots by more than
-    20 mrad (measured 55: the forearm 4 cm off the line)."""
+    """A small move (4 degrees of shoulder, a plan's step): under `min-jerk` setpoints (the
+    default) no joint strays 2 mrad from the straight line to the target (what the planner
+    checks) nor goes past it; driven at the target alone (`target`) the shoulder overshoots by
+    more than 20 mrad (measured 55: the forearm 4 cm off the line)."""
     from hyreach.arm_description import N_JOINTS
 
     a = HOME.copy()
