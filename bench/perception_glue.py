@@ -47,12 +47,12 @@ def one_look_at_a_time() -> Iterator[None]:
 
     batch = exploration.look_ik_batch
 
-    def alone(u0: Any, positions: Any, looks: Any, arm: Any) -> tuple[Any, Any]:
-        solved = [
-            batch(u0[i : i + 1], positions[i : i + 1], looks[i : i + 1], arm)
+    def alone(u0: Any, positions: Any, looks: Any, arm: Any, *rest: Any) -> tuple[Any, Any]:
+        one = [
+            batch(u0[i : i + 1], positions[i : i + 1], looks[i : i + 1], arm, *rest)
             for i in range(len(u0))
         ]
-        return np.concatenate([u for u, _ in solved]), np.concatenate([r for _, r in solved])
+        return np.concatenate([u for u, _ in one]), np.concatenate([r for _, r in one])
 
     setattr(exploration, "look_ik_batch", alone)  # noqa: B010 (swapped for a run)
     try:
