@@ -90,9 +90,10 @@ class ZenohArm:
             ref = str(scene)
         return unpack_pose(self._move("reset", pack_reset(ref, seed, self.owner)))
 
-    def actuate(self, u: Array) -> ActuationReport:
+    def actuate(self, u: Array, settle: bool = True) -> ActuationReport:
         arr = validate_actuation(u)  # malformed commands never leave this process
-        return unpack_report(self._move("actuate", pack_actuate(np.asarray(arr), self.owner)))
+        payload = pack_actuate(np.asarray(arr), self.owner, settle)
+        return unpack_report(self._move("actuate", payload))
 
     def _move(self, verb: str, payload: bytes) -> bytes:
         with self._lock:
