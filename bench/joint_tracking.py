@@ -50,7 +50,7 @@ def track(profile: str, steps: int) -> list[tuple[float, float]]:
         seen: list[Array] = []
         step = arm._control_step
 
-        def recording(pb: Any, m: tuple[float, float]) -> tuple[float, float]:
+        def recording(pb: Any, m: tuple[float, float]) -> float:
             seen.append(arm.joint_state().positions)
             return step(pb, m)
 

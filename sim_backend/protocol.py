@@ -39,12 +39,10 @@ class ArmBackend(Protocol):
         the arm to the scene's home actuation, and return the settled, sensed tip pose."""
         ...
 
-    def actuate(self, u: Array, settle: bool = True) -> ActuationReport:
+    def actuate(self, u: Array) -> ActuationReport:
         """Clip `u` (9,) to the limits, apply it, step until the arm settles (bounded) and
-        report what was applied and the settled, sensed tip pose. With `settle` False, return
-        once the rigid joints are at rest (the soft segment may still swing, and the pose is
-        read so): for moves through a waypoint the next command leaves at once. A malformed
-        `u` raises `LimitError` before anything moves."""
+        report what was applied and the settled, sensed tip pose. A malformed `u` raises
+        `LimitError` before anything moves."""
         ...
 
     def read_pose(self) -> TipPose:

@@ -58,8 +58,7 @@ async def explore(
     visit each, capture, and return to home. Every move goes the way perception checked it
     (`transit`: through steps along the straight joint-space line where the direct move is not
     clear of the grid and the table under the arm), never the arm's own way between far
-    configurations; the steps on the way are left once the rigid joints are at rest, the views
-    and home once the soft segment has stopped swinging too."""
+    configurations."""
     ctx.enter(JobState.EXPLORING, round=round_)
     count = min(count, MAX_VIEWS - len(scene.views))
     if count <= 0:
@@ -82,8 +81,8 @@ async def explore(
         joints: JointState = await arm.run("joint_state")
         here = np.r_[joints.positions, joints.pressures]
         for u in acts[:count]:
-            for way in transit(here, u, safe)[:-1]:  # on the way: no need to wait for the
-                await arm.run("actuate", way, False)  # segment's swing, only at the view
+            for way in transit(here, u, safe)[:-1]:
+                await arm.run("actuate", way)
             report = await arm.run("actuate", np.asarray(u, float))
             here = np.asarray(report.applied, float)
             view: CameraView = await arm.run("capture")
@@ -100,9 +99,8 @@ async def explore(
                 settled=report.settled,
                 artifact=f"/reach/{ctx.job_id}/artifacts/{name}",
             )
-        ways = transit(here, scene.home, safe)
-        for k, way in enumerate(ways):
-            await arm.run("actuate", way, k == len(ways) - 1)  # home settles
+        for way in transit(here, scene.home, safe):
+            await arm.run("actuate", way)
 
 
 async def reconstruct(ctx: JobContext, scene: Scene) -> None:

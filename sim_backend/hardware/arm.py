@@ -134,12 +134,10 @@ class HardwareArm:
         finally:
             self._busy.release()
 
-    def actuate(self, u: Array, settle: bool = True) -> ActuationReport:
+    def actuate(self, u: Array) -> ActuationReport:
         """Validate and clip `u` (9,) (rad, kPa), set the pressures, start the joint move and
         poll every `control_period_s` until the joints and pressures settle, `stop()` is
-        called or `max_motion_time_s` passes (with `settle` False too: the rig has no reading
-        of the segment's swing to wait for, and its pressures must settle for the tip to be
-        where it is asked). Raises `LimitError` for a malformed `u` and
+        called or `max_motion_time_s` passes. Raises `LimitError` for a malformed `u` and
         `DeviceFrameError` for a malformed device frame, both before anything is sent, and
         `DeviceFaultError` when the watchdog trips."""
         requested = validate_actuation(u)

@@ -122,25 +122,23 @@ class PlanarBackend:
                 self._qdot = np.zeros(len(PLANAR_JOINTS))
             return self._actuate(home, home, np.zeros(len(home), bool)).pose
 
-    def actuate(self, u: Array, settle: bool = True) -> ActuationReport:
+    def actuate(self, u: Array) -> ActuationReport:
         """Clip `u` (9,) (rad, kPa) to the planar limits, drive the rigid joints towards it at
         their maximum velocity (joint-space straight line) with the pressures applied, and
-        step until every joint (rigid and soft; with `settle` False the rigid ones) moves slower
-        than `settle_velocity` for `settle_steps` steps, `max_steps` run out or `stop()` is
-        called. A malformed `u` raises `LimitError` before anything moves."""
+        step until every joint (rigid and soft) moves slower than `settle_velocity` for
+        `settle_steps` steps, `max_steps` run out or `stop()` is called. A malformed `u` raises
+        `LimitError` before anything moves."""
         requested = validate_actuation(u)
         clip = clip_actuation(requested, self._lower, self._upper)
         self._require_world()
         if not self._busy.acquire(blocking=False):
             raise BackendError("another actuate or reset is in progress on this PlanarBackend")
         try:
-            return self._actuate(requested, clip.applied, clip.clipped, settle)
+            return self._actuate(requested, clip.applied, clip.clipped)
         finally:
             self._busy.release()
 
-    def _actuate(
-        self, requested: Array, applied: Array, clipped: Array, settle: bool = True
-    ) -> ActuationReport:
+    def _actuate(self, requested: Array, applied: Array, clipped: Array) -> ActuationReport:
         world = self._require_world()
         self._stop.clear()
         self._applied = applied.copy()
@@ -168,8 +166,7 @@ class PlanarBackend:
             if now - last_yield > _YIELD_EVERY_S:  # let other threads (a stop() caller) run
                 time.sleep(0)
                 last_yield = time.perf_counter()
-            speed = float(np.max(np.abs(self._qdot)))
-            calm = calm + 1 if (max(soft_speed, speed) if settle else speed) < thr else 0
+            calm = calm + 1 if max(soft_speed, float(np.max(np.abs(self._qdot)))) < thr else 0
             if calm >= self.config.settle_steps:
                 settled = True
                 break

@@ -217,10 +217,9 @@ class PyBulletArm:
         self._stop.set()
 
     # -- motion --------------------------------------------------------------------------
-    def _control_step(self, pb: Any, m_xy: tuple[float, float]) -> tuple[float, float]:
+    def _control_step(self, pb: Any, m_xy: tuple[float, float]) -> float:
         """Apply the soft joints' spring, damping and chamber torques for one step; return the
-        largest joint speed (rad/s) over the whole arm and over its rigid joints, read in the
-        same call."""
+        largest joint speed (rad/s) over the whole arm, read in the same call."""
         states = pb.getJointStates(self._arm_id, self._all_idx)
         qd_all = np.fromiter((s[1] for s in states), float, len(states))
         if self._soft_idx:
@@ -241,8 +240,7 @@ class PyBulletArm:
             pb.setJointMotorControlArray(
                 self._arm_id, self._soft_idx, pb.TORQUE_CONTROL, forces=tau.tolist()
             )
-        rigid = np.abs(qd_all[: len(self._rigid_idx)])
-        return float(np.abs(qd_all).max()), float(rigid.max()) if len(rigid) else 0.0
+        return float(np.abs(qd_all).max())
 
     def _chamber_moment(self) -> tuple[float, float]:
         """Bending moment (N m) of the chambers about the links' x and y axes: the axial chamber
@@ -255,7 +253,7 @@ class PyBulletArm:
             -sp.chamber_offset * float(force @ np.cos(angles)),
         )
 
-    def actuate(self, u: Array, settle: bool = True) -> ActuationReport:
+    def actuate(self, u: Array) -> ActuationReport:
         clip = clip_actuation(u, self._lower, self._upper)  # LimitError before anything moves
         with self._lock:
             pb = self._require_reset()
@@ -283,9 +281,7 @@ class PyBulletArm:
                 moving = steps * cfg.time_step < duration
                 if moving:
                     self._setpoint(pb, q_now, delta, duration, (steps + 1) * cfg.time_step)
-                speed, rigid_speed = self._control_step(pb, m_xy)
-                if not settle:  # the rigid joints at rest are enough
-                    speed = rigid_speed
+                speed = self._control_step(pb, m_xy)
                 pb.stepSimulation()
                 steps += 1
                 self._sim_time += cfg.time_step

@@ -115,21 +115,6 @@ def test_actuate_reports_applied_and_settled_pose(backend):
     np.testing.assert_allclose(js.positions[1], u[1], atol=0.01)
 
 
-def test_actuate_without_settling_returns_with_the_rigid_joints_at_rest(backend):
-    """`settle=False` (a waypoint on the way): the rigid joints are where they were sent and
-    still; the pose is read all the same."""
-    u = _home(backend)
-    u[1] += 0.1
-    rep = backend.actuate(u, settle=False)
-    assert isinstance(rep, ActuationReport)
-    assert not rep.stopped and rep.steps > 0 and _is_pose(rep.pose.T_world_tip)
-    np.testing.assert_allclose(rep.applied, u)
-    js = backend.joint_state()
-    np.testing.assert_allclose(js.positions, u[:6], atol=0.01)
-    assert np.abs(js.velocities).max() < 0.05
-    assert backend.actuate(_home(backend)).settled
-
-
 def test_out_of_range_commands_are_clipped_and_reported(backend):
     info = backend.describe()
     u = _home(backend)

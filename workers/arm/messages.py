@@ -43,20 +43,9 @@ def pack_reset(scene: object, seed: int, owner: str | None = None) -> bytes:
     return pack("reset", _owned({"scene": scene, "seed": int(seed)}, owner))
 
 
-def pack_actuate(u: np.ndarray, owner: str | None = None, settle: bool = True) -> bytes:
-    """`actuate` to `u` (9,); `owner`: the lease the caller moves the arm under; `settle`
-    False: return once the rigid joints are at rest (`ArmBackend.actuate`)."""
-    body: dict[str, Any] = {} if settle else {"settle": False}
-    return pack("actuate", _owned(body, owner), {"u": np.asarray(u, dtype=float)})
-
-
-def settle_of(body: dict[str, Any]) -> bool:
-    """The `settle` of an `actuate` body (True when absent; anything but a bool is a
-    `WireError`)."""
-    settle = body.get("settle", True)
-    if not isinstance(settle, bool):
-        raise WireError(f"actuate's 'settle' must be true or false, got {settle!r}")
-    return settle
+def pack_actuate(u: np.ndarray, owner: str | None = None) -> bytes:
+    """`actuate` to `u` (9,); `owner`: the lease the caller moves the arm under."""
+    return pack("actuate", _owned({}, owner), {"u": np.asarray(u, dtype=float)})
 
 
 def pack_acquire(owner: str) -> bytes:

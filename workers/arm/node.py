@@ -49,7 +49,6 @@ from workers.arm.messages import (
     pack_state,
     pack_truth,
     pack_view,
-    settle_of,
     unpack_truth_request,
 )
 from workers.runtime import logs
@@ -311,10 +310,9 @@ class ArmService:
         u = arrays.get("u")
         if u is None:
             raise WireError("actuate needs an array 'u' of 9 actuations")
-        settle = settle_of(body)
         lock = self._exclusive("actuate", owner_of(body))
         try:
-            report = self.backend.actuate(np.asarray(u, dtype=float), settle=settle)
+            report = self.backend.actuate(np.asarray(u, dtype=float))
             self.publish_state("stopped" if report.stopped else "moved")
             return pack_report(report)
         finally:

@@ -90,10 +90,9 @@ class ZenohArm:
             ref = str(scene)
         return unpack_pose(self._move("reset", pack_reset(ref, seed, self.owner)))
 
-    def actuate(self, u: Array, settle: bool = True) -> ActuationReport:
+    def actuate(self, u: Array) -> ActuationReport:
         arr = validate_actuation(u)  # malformed commands never leave this process
-        payload = pack_actuate(np.asarray(arr), self.owner, settle)
-        return unpack_report(self._move("actuate", payload))
+        return unpack_report(self._move("actuate", pack_actuate(np.asarray(arr), self.owner)))
 
     def _move(self, verb: str, payload: bytes) -> bytes:
         with self._lock:

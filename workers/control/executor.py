@@ -90,12 +90,6 @@ class ExecutorConfig(BaseModel):
         description="after the last waypoint, advance along its tip tangent until contact "
         "(depth 0: off); see `workers.control.guarded`",
     )
-    settle_on_the_way: bool = Field(
-        False,
-        description="wait at every fed-forward waypoint until the soft segment stops swinging "
-        "(True), or move on once the rigid joints are at rest (False); the last waypoint "
-        "always settles",
-    )
 
 
 @dataclass
@@ -317,23 +311,16 @@ class Executor:
         return res, u_prev, T_cur
 
     def apply(
-        self,
-        res: WaypointResult,
-        cmd: SafeCommand,
-        error_m: float,
-        note: str = "",
-        settle: bool = True,
+        self, res: WaypointResult, cmd: SafeCommand, error_m: float, note: str = ""
     ) -> tuple[Array, Array]:
         """Send one filtered command, count what the filter changed in `res`, record the step
         (with the sensed error `error_m` before it) and latch a stop the motion reported.
-        With `settle` False the backend returns once the rigid joints are at rest (the soft
-        segment may still swing: the pose after it is read so). Returns the applied actuations
-        (9,) and the sensed tip pose (4, 4) after it."""
+        Returns the applied actuations (9,) and the sensed tip pose (4, 4) after it."""
         res.rejected += int(cmd.rejected)
         res.refused += int(bool(cmd.refused))
         res.clipped_steps += int(cmd.clipped.any())
         res.rate_limited_steps += int(cmd.rate_limited.any())
-        report = self.backend.actuate(cmd.applied, settle=settle)
+        report = self.backend.actuate(cmd.applied)
         res.steps += 1
         res.trace.append(StepRecord(error_m, report.applied, (note + cmd.describe()).strip()))
         if report.stopped:
@@ -344,10 +331,7 @@ class Executor:
         self, index: int, T_goal: Array, u_plan: Array, u_prev: Array, final: bool
     ) -> tuple[WaypointResult, Array, Array]:
         """Command the planned configuration `u_plan` (9,), in rate-limited steps, within the
-        waypoint's step budget; the result's errors are the sensed ones against `T_goal`. On
-        the way (every waypoint but the last) the arm moves on once its rigid joints are at
-        rest (`ExecutorConfig.settle_on_the_way` False): nothing reads the sensed pose there
-        but the waypoint's record, and the last waypoint, where the loop closes, settles."""
+        waypoint's step budget; the result's errors are the sensed ones against `T_goal`."""
         cfg = self.config
         tol = cfg.position_tolerance_m if final else cfg.waypoint_tolerance_m
         budget = cfg.max_steps if final else cfg.max_steps_waypoint
@@ -356,8 +340,7 @@ class Executor:
         while res.steps < budget and not self._stop.is_set():
             cmd = self.plan_filter(u_plan, u_prev)
             err = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))
-            settle = final or self.config.settle_on_the_way
-            u_prev, T_cur = self.apply(res, cmd, err, "feedforward ", settle)
+            u_prev, T_cur = self.apply(res, cmd, err, "feedforward ")
             if cmd.rejected or cmd.refused or not cmd.rate_limited.any():
                 break  # the planned configuration is where the arm is now (or was refused)
         res.position_error_m = float(np.linalg.norm(T_goal[:3, 3] - T_cur[:3, 3]))

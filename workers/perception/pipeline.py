@@ -61,10 +61,10 @@ def capture_at(
 
 def move_to(arm: ArmBackend, u: Array, safe: SafeMoves) -> None:
     """Move the arm from where it is to just before `u` (9,) through `transit`'s steps (the
-    caller commands `u` itself), each left once the rigid joints are at rest."""
+    caller commands `u` itself)."""
     js = arm.joint_state()
     for way in transit(np.r_[js.positions, js.pressures], u, safe)[:-1]:
-        arm.actuate(way, settle=False)
+        arm.actuate(way)
 
 
 def perceive(

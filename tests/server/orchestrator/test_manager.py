@@ -45,13 +45,13 @@ class Decelerating:
         self.moving = threading.Event()
         self._stop = threading.Event()
 
-    def actuate(self, u: np.ndarray, settle: bool = True) -> ActuationReport:
+    def actuate(self, u: np.ndarray) -> ActuationReport:
         self._stop.clear()  # stop() halts the motion in progress, not a later one
         self.moving.set()
         try:
             if self._stop.wait(self.motion_s):
                 time.sleep(self.decel_s)
-            return self.inner.actuate(u, settle)
+            return self.inner.actuate(u)
         finally:
             self.moving.clear()
 

@@ -153,22 +153,3 @@ def test_a_move_takes_what_its_speed_and_acceleration_limits_allow():
     assert move_duration(big, v, 100.0) == pytest.approx(PEAK_SPEED * 1.0)  # speed-limited
     assert min_jerk(0.0) == (0.0, 0.0) and min_jerk(1.0) == (1.0, 0.0)
     assert min_jerk(0.5)[0] == pytest.approx(0.5) and min_jerk(0.5)[1] == pytest.approx(PEAK_SPEED)
-
-
-def test_a_move_on_the_way_does_not_wait_for_the_segment_to_stop_swinging():
-    """The same move from the same rest, settled and not: without settling it ends in fewer
-    physics steps, at the same joint angles, with the segment still swinging (its settled
-    reading differs)."""
-    u = HOME.copy()
-    u[0] += 0.15
-    u[7] = 40.0  # a chamber pressed: the segment bends and swings
-    runs = {}
-    for settle in (True, False):
-        with PyBulletArm() as arm:
-            arm.reset("open", seed=0)
-            rep = arm.actuate(u, settle=settle)
-            runs[settle] = (rep, arm.joint_state().positions, arm.true_tip()[:3, 3])
-    (done, q_done, tip_done), (going, q_going, tip_going) = runs[True], runs[False]
-    assert done.settled and going.settled and going.steps < 0.8 * done.steps
-    np.testing.assert_allclose(q_going, q_done, atol=2e-3)
-    assert np.linalg.norm(tip_going - tip_done) > 1e-4  # caught mid-swing

@@ -87,7 +87,7 @@ class _StubArm:
     def joint_state(self) -> JointState:
         return JointState(self.u[:6].copy(), np.zeros(6), self.u[6:].copy())
 
-    def actuate(self, u, settle=True):
+    def actuate(self, u):
         self.sent.append(np.asarray(u, float).copy())
         self.u = np.asarray(u, float).copy()
         z = np.zeros(9, bool)
