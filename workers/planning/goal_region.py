@@ -13,7 +13,10 @@ from hyreach.goals import GoalCandidate, object_extent
 from hyreach.se3 import Array
 
 REGION_DIRECTIONS = 64  # drawn over the sphere; those from below the object are dropped
-MIN_SEPARATION = 0.9  # cos: region directions differ from the candidates' by > ~25 degrees
+# cos: region directions differ from the candidates' by > ~8 degrees. A candidate's own search
+# tilts its tangent at its own tip position; it never moves the tip round the object, so a
+# direction 10-25 degrees off is a different goal (clutter seed 1002 plans only from one).
+MIN_SEPARATION = 0.99
 LOWEST = -0.2  # outward z: directions from further below the object's centre are skipped
 DEEPEST = -0.005  # m: no region goal lies deeper than this inside the object's model surface
 

@@ -60,3 +60,12 @@ def test_an_upright_objects_region_goals_keep_the_stand_off_from_its_cylinder():
         assert depth < 0  # outside the cylinder
     top = max(goals, key=lambda g: -g.approach[2])
     assert top.position[2] - C[2] >= hh + standoff * 0.9 * -top.approach[2]
+
+
+def test_a_direction_a_little_off_a_candidates_is_a_goal_of_its_own():
+    """A candidate's search tilts its tangent at its own tip position; the tip placed 10-25
+    degrees round the object is another goal, and the region keeps it."""
+    cand = _cand((-1, 0, 0.2))
+    goals, _ = region_goals([cand])
+    cos = np.array([np.dot(g.approach, cand.approach) for g in goals])
+    assert np.any((cos > np.cos(np.radians(25))) & (cos <= MIN_SEPARATION))
