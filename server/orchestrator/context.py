@@ -28,13 +28,17 @@ class ReachFailedError(HyReachError):
     """A reach ends FAILED with this reason (a sentence a person can act on)."""
 
 
-class NoPlanError(ReachFailedError):
-    """Every planning attempt failed; `look_at` (world m), when the planner gave one, is where
-    unknown space blocked the goal configurations most."""
+Point = tuple[float, float, float]
 
-    def __init__(self, message: str, look_at: tuple[float, float, float] | None = None) -> None:
+
+class NoPlanError(ReachFailedError):
+    """Every planning attempt failed; `look_at` (world m), when the planners gave any, are the
+    places where unknown space blocked the goal configurations, the one most attempts named
+    first (`planning.blocker_spots`)."""
+
+    def __init__(self, message: str, look_at: list[Point] | None = None) -> None:
         super().__init__(message)
-        self.look_at = look_at
+        self.look_at: list[Point] = list(look_at or [])
 
 
 @dataclass

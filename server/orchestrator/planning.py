@@ -7,8 +7,9 @@ A plan whose goal configuration lies outside the range the learned controller wa
 (`workers.control.sweep`) may not be reachable in closed loop; such a plan is kept only when
 no attempt gives one inside it; the planner is handed that range as its preferred goal region
 (IK seeds drawn there, solutions inside it ranked first). When every attempt fails, the
-`NoPlanError` carries where unknown space blocked the goal configurations (the first attempt
-that said so), for the reach to look there and plan again."""
+`NoPlanError` carries where unknown space blocked the goal configurations (every attempt's
+place, gathered into spots, the one most attempts named first: `blocker_spots`), for the reach
+to look there and plan again."""
 
 from __future__ import annotations
 
@@ -17,7 +18,13 @@ import numpy as np
 from hyreach.goals import GoalCandidate
 from hyreach.occupancy import OccupancyGrid
 from hyreach.se3 import Array
-from server.orchestrator.context import PLANNING, JobContext, NoPlanError, ReachFailedError
+from server.orchestrator.context import (
+    PLANNING,
+    JobContext,
+    NoPlanError,
+    Point,
+    ReachFailedError,
+)
 from server.schemas import JobState
 from workers.control.sweep import SweepSpec
 from workers.perception.messages import DetectionReply
@@ -25,6 +32,7 @@ from workers.planning.messages import decode_reply, encode_request
 from workers.planning.problem import Plan, PlannerSettings, PlanningError
 
 RANGE_SLACK = 0.05  # rad (kPa for pressures: the range is 0..100 either way)
+SPOT_RADIUS = 0.08  # m: places where unknown space blocks that lie this near are one spot
 
 
 def controller_range() -> tuple[Array, Array]:
@@ -36,6 +44,28 @@ def controller_range() -> tuple[Array, Array]:
 def within_range(q: Array) -> bool:
     lo, hi = controller_range()
     return bool(np.all((q >= lo) & (q <= hi)))
+
+
+def blocker_spots(places: list[Point]) -> list[Point]:
+    """The attempts' places (world m) where unknown space blocked their goal configurations,
+    gathered into spots: each place joins the first spot within `SPOT_RADIUS` of its first
+    place, else starts one; each spot is the mean of its places, the spots ordered by how many
+    attempts named them (ties: the one named first). Each attempt's search draws other seeds,
+    so different attempts are blocked in different places; one spot is one place to look."""
+    groups: list[list[Array]] = []
+    for p in places:
+        q = np.asarray(p, dtype=float)
+        home = next((g for g in groups if np.linalg.norm(g[0] - q) <= SPOT_RADIUS), None)
+        if home is None:
+            groups.append([q])
+        else:
+            home.append(q)
+    order = sorted(range(len(groups)), key=lambda i: (-len(groups[i]), i))
+    out: list[Point] = []
+    for i in order:
+        m = np.mean(groups[i], axis=0)
+        out.append((float(m[0]), float(m[1]), float(m[2])))
+    return out
 
 
 async def plan_reach(
@@ -51,7 +81,7 @@ async def plan_reach(
     sets = [(n, c) for n, c in order if c]
     fallback: tuple[Plan, GoalCandidate] | None = None
     reasons: list[str] = []
-    look_at: tuple[float, float, float] | None = None
+    places: list[Point] = []
     lo, hi = controller_range()
     region = (tuple(lo.tolist()), tuple(hi.tolist()))
     for attempt in range(opts.plan_attempts):
@@ -76,7 +106,8 @@ async def plan_reach(
                 plan = decode_reply(data)
             except PlanningError as exc:
                 reasons.append(exc.reason)
-                look_at = look_at or exc.look_at
+                if exc.look_at is not None:
+                    places.append(exc.look_at)
                 ctx.emit(
                     "plan_failed",
                     attempt=attempt,
@@ -117,5 +148,6 @@ async def plan_reach(
     if fallback is not None:
         return fallback
     raise NoPlanError(
-        f"no plan after {len(reasons)} attempts ({', '.join(sorted(set(reasons)))})", look_at
+        f"no plan after {len(reasons)} attempts ({', '.join(sorted(set(reasons)))})",
+        blocker_spots(places),
     )

@@ -26,6 +26,8 @@ from workers.control.motion_guard import GuardSpec
 from workers.perception.messages import MAX_VIEWS, DetectionReply, Target
 from workers.planning.problem import Plan, PlannerSettings
 
+LOOK_SPOTS = 2  # places looked at per look-again round (a view and its two stereo partners each)
+
 
 async def run_reach(ctx: JobContext) -> ReachResult:
     req = ctx.request
@@ -59,8 +61,10 @@ async def plan_looking(
 ) -> tuple[Plan, DetectionReply, GoalCandidate]:
     """PLANNING, and when no plan is found because unknown space blocks the goal
     configurations, up to `look_rounds` times: next-best views aimed where it blocks them
-    (the planner's `look_at`), the grid rebuilt, the goal located again, and planning again.
-    Returns the plan, the detection it was planned for and the candidate it reaches."""
+    (the planner's spots, `NoPlanError.look_at`: the round's `extra_views` shared by the
+    first `LOOK_SPOTS`, each view with its stereo partners), the grid rebuilt, the goal
+    located again, and planning again. Returns the plan, the detection it was planned for and
+    the candidate it reaches."""
     opts = ctx.request.options
     for look in range(opts.look_rounds + 1):
         assert scene.grid is not None
@@ -68,11 +72,14 @@ async def plan_looking(
             plan, cand = await plan_reach(ctx, scene.grid, scene.home, detection)
             return plan, detection, cand
         except NoPlanError as exc:
-            if exc.look_at is None or look == opts.look_rounds or len(scene.views) >= MAX_VIEWS:
+            if not exc.look_at or look == opts.look_rounds or len(scene.views) >= MAX_VIEWS:
                 raise
-            ctx.emit("look_again", round=look + 1, look_at=exc.look_at, reason=str(exc))
+            spots = exc.look_at[: min(LOOK_SPOTS, opts.extra_views)]
+            ctx.emit("look_again", round=look + 1, look_at=spots, reason=str(exc))
             round_ = opts.explore_rounds + 2 + look  # after the finding and confirming rounds
-            await explore(ctx, arm, scene, opts.extra_views, round_, exc.look_at)
+            share = np.diff(np.linspace(0, opts.extra_views, len(spots) + 1).round()).astype(int)
+            for spot, count in zip(spots, share, strict=True):
+                await explore(ctx, arm, scene, int(count), round_, spot)
             await reconstruct(ctx, scene)
             again = await detect(ctx, scene)
             if again.found and (again.candidates or again.touch):
