@@ -65,7 +65,7 @@ class ReachOptions(BaseModel):
         "ended off the plan's end), each followed by the final check again",
     )
     look_rounds: Int = Field(
-        2,
+        4,
         ge=0,
         le=4,
         description="after no plan: rounds of next-best views aimed where unknown space "
